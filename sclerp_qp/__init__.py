@@ -1,0 +1,35 @@
+"""sclerp_qp: screw linear interpolation (ScLERP) for robot arms, each step a QP.
+
+Scalar-first quaternions ``(w, x, y, z)`` throughout; SI units (metres, radians).
+"""
+
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+from .errors import (
+    InvalidConfigurationError,
+    InvalidInputError,
+    InvalidObstacleError,
+    InvalidQuaternionError,
+    InvalidRobotError,
+    InvalidTransformError,
+    SclerpQPError,
+    UnknownChoiceError,
+)
+from .result import LimitViolation, PlanResult, Status
+
+__all__ = [
+    "InvalidConfigurationError",
+    "InvalidInputError",
+    "InvalidObstacleError",
+    "InvalidQuaternionError",
+    "InvalidRobotError",
+    "InvalidTransformError",
+    "LimitViolation",
+    "PlanResult",
+    "SclerpQPError",
+    "Status",
+    "UnknownChoiceError",
+    "__version__",
+]

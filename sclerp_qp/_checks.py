@@ -1,0 +1,91 @@
+"""Input validation shared by every module: shapes, finiteness and rigidity.
+
+Each check returns a clean float array (a copy) or raises an :class:`InvalidInputError` subclass
+whose message names the argument and the problem.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import InvalidInputError, InvalidTransformError
+
+RIGID_TOLERANCE = 1e-6
+"""Largest deviation of R^T R from I (and of det R from 1) accepted as rigid."""
+
+
+def as_array(x: ArrayLike, name: str, shape: tuple[int | None, ...] | None = None) -> NDArray:
+    """Convert ``x`` to a finite float array, optionally checking its shape.
+
+    Args:
+        x: The input.
+        name: The argument's name, used in error messages.
+        shape: Expected shape; ``None`` entries match any length.
+
+    Raises:
+        InvalidInputError: If ``x`` is not numeric, has the wrong shape, or has NaN or inf.
+    """
+    try:
+        a = np.array(x, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"{name} must be numeric, got {type(x).__name__}") from exc
+    if shape is not None:
+        ok = a.ndim == len(shape) and all(
+            s is None or s == d for s, d in zip(shape, a.shape, strict=False)
+        )
+        if not ok:
+            want = "(" + ", ".join("k" if s is None else str(s) for s in shape) + ")"
+            raise InvalidInputError(f"{name} must have shape {want}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InvalidInputError(f"{name} contains NaN or inf")
+    return a
+
+
+def as_vector(x: ArrayLike, n: int, name: str) -> NDArray:
+    """A finite float vector of length ``n``; a scalar is accepted when ``n == 1``."""
+    a = np.atleast_1d(as_array(x, name))
+    if a.shape != (n,):
+        raise InvalidInputError(f"{name} must have {n} entries, got shape {a.shape}")
+    return a
+
+
+def as_transform(T: ArrayLike, name: str = "T") -> NDArray:
+    """Check that ``T`` is a 4x4 rigid transform and return it as a float array.
+
+    Raises:
+        InvalidTransformError: If the shape, finiteness, rotation block or last row is wrong.
+    """
+    try:
+        a = as_array(T, name, (4, 4))
+    except InvalidInputError as exc:
+        raise InvalidTransformError(str(exc)) from exc
+    _check_rigid(a, name)
+    return a
+
+
+def as_transforms(T: ArrayLike, name: str = "T") -> NDArray:
+    """Like :func:`as_transform` for a single (4, 4) or a batch (k, 4, 4) of transforms."""
+    try:
+        a = as_array(T, name)
+    except InvalidInputError as exc:
+        raise InvalidTransformError(str(exc)) from exc
+    if a.shape[-2:] != (4, 4) or a.ndim not in (2, 3):
+        raise InvalidTransformError(f"{name} must have shape (4, 4) or (k, 4, 4), got {a.shape}")
+    for i, Ti in enumerate(a.reshape(-1, 4, 4)):
+        _check_rigid(Ti, name if a.ndim == 2 else f"{name}[{i}]")
+    return a
+
+
+def _check_rigid(T: NDArray, name: str) -> None:
+    R = T[:3, :3]
+    if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0], atol=RIGID_TOLERANCE, rtol=0.0):
+        raise InvalidTransformError(f"{name} last row must be [0, 0, 0, 1], got {T[3].tolist()}")
+    ortho = np.abs(R.T @ R - np.eye(3)).max()
+    if ortho > RIGID_TOLERANCE:
+        raise InvalidTransformError(
+            f"{name} rotation block is not orthonormal (max |R^T R - I| = {ortho:.3g})"
+        )
+    det = np.linalg.det(R)
+    if det < 0.0:
+        raise InvalidTransformError(f"{name} rotation block has det {det:.3g}; a rotation has +1")
