@@ -18,6 +18,16 @@ from .errors import (
     UnknownChoiceError,
 )
 from .result import LimitViolation, PlanResult, Status
+from .screw import (
+    KinlibSchedule,
+    ScrewDistance,
+    ScrewMotion,
+    SeedSchedule,
+    StepSchedule,
+    get_schedule,
+    sclerp,
+    screw_distance,
+)
 
 __all__ = [
     "InvalidConfigurationError",
@@ -26,10 +36,18 @@ __all__ = [
     "InvalidQuaternionError",
     "InvalidRobotError",
     "InvalidTransformError",
+    "KinlibSchedule",
     "LimitViolation",
     "PlanResult",
     "SclerpQPError",
+    "ScrewDistance",
+    "ScrewMotion",
+    "SeedSchedule",
     "Status",
+    "StepSchedule",
     "UnknownChoiceError",
     "__version__",
+    "get_schedule",
+    "sclerp",
+    "screw_distance",
 ]
