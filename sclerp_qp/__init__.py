@@ -7,6 +7,7 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+from . import robots
 from .errors import (
     InvalidConfigurationError,
     InvalidInputError,
@@ -17,7 +18,9 @@ from .errors import (
     SclerpQPError,
     UnknownChoiceError,
 )
+from .planner import METHODS, PlanOptions, plan, plan_sequence
 from .result import LimitViolation, PlanResult, Status
+from .robot import Robot
 from .screw import (
     KinlibSchedule,
     ScrewDistance,
@@ -30,6 +33,7 @@ from .screw import (
 )
 
 __all__ = [
+    "METHODS",
     "InvalidConfigurationError",
     "InvalidInputError",
     "InvalidObstacleError",
@@ -38,7 +42,9 @@ __all__ = [
     "InvalidTransformError",
     "KinlibSchedule",
     "LimitViolation",
+    "PlanOptions",
     "PlanResult",
+    "Robot",
     "SclerpQPError",
     "ScrewDistance",
     "ScrewMotion",
@@ -48,6 +54,9 @@ __all__ = [
     "UnknownChoiceError",
     "__version__",
     "get_schedule",
+    "plan",
+    "plan_sequence",
+    "robots",
     "sclerp",
     "screw_distance",
 ]

@@ -12,6 +12,7 @@ on it lies on one constant screw: equal steps in τ are equal rigid motions.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import NamedTuple, Protocol
 
 import numpy as np
@@ -69,9 +70,16 @@ class ScrewMotion:
     def at(self, tau: ArrayLike) -> NDArray:
         """The pose ``T(τ)``: (4, 4) for a scalar ``tau``, (k, 4, 4) for an array of k values.
 
-        Not checked: ``tau`` outside [0, 1] extrapolates along the same screw.
+        Computed as ``T_start · exp([τ ξ])`` with the closed-form exponential of se(3) (Lynch &
+        Park, Prop. 3.25), which is what a planner's inner loop wants. Not checked: ``tau``
+        outside [0, 1] extrapolates along the same screw.
         """
-        return _dq_to_transform(self.dual_quaternion_at(tau))
+        t = np.asarray(tau, dtype=float)
+        return self._T_start @ _se3_exp(self.twist, t)
+
+    @cached_property
+    def _T_start(self) -> NDArray:
+        return _dq_to_transform(self.A_start)
 
     def pose_at(self, tau: ArrayLike) -> tuple[NDArray, NDArray]:
         """Position ``p(τ)`` (..., 3) and unit quaternion ``Q(τ)`` (..., 4), continuous in ``τ``."""
@@ -106,6 +114,26 @@ class ScrewMotion:
         """
         s = self.screw
         return (_dq_to_transform(self.A_start) @ np.append(np.cross(s.u, s.m), 1.0))[:3]
+
+
+def _se3_exp(twist: NDArray, tau: NDArray) -> NDArray:
+    """``exp([τ ξ])`` for a twist ``ξ = (ω, v)`` and τ of any shape: (..., 4, 4)."""
+    omega, v = twist[:3], twist[3:]
+    theta = float(np.linalg.norm(omega))
+    T = np.zeros((*tau.shape, 4, 4))
+    T[..., 3, 3] = 1.0
+    if theta < 1e-12:
+        T[..., :3, :3] = np.eye(3)
+        T[..., :3, 3] = tau[..., None] * v
+        return T
+    w = omega / theta
+    W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    W2 = W @ W
+    phi = (tau * theta)[..., None, None]
+    T[..., :3, :3] = np.eye(3) + np.sin(phi) * W + (1.0 - np.cos(phi)) * W2
+    G = np.eye(3) * phi + (1.0 - np.cos(phi)) * W + (phi - np.sin(phi)) * W2
+    T[..., :3, 3] = G @ (v / theta)
+    return T
 
 
 def sclerp(T_start: ArrayLike, T_goal: ArrayLike, tau: ArrayLike) -> NDArray:
