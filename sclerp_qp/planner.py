@@ -36,7 +36,15 @@ from .evaluate import evaluate_path
 from .ik import IkSolution, Kinematic, goal_configurations, solve_ik
 from .result import PlanResult, Status
 from .screw import ScrewMotion, get_schedule, screw_distance
-from .steps import QpWeights, check_solver, pinv_step, point_jacobian, pose_error, qp_step
+from .steps import (
+    InequalityRows,
+    QpWeights,
+    check_solver,
+    pinv_step,
+    point_jacobian,
+    pose_error,
+    qp_step,
+)
 
 METHODS = ("qp", "pinv")
 
@@ -58,6 +66,8 @@ class PlanOptions:
         ik_samples: Random starts of the multi-start IK the repair uses.
         seed: Seed of the random starts, for reproducible plans.
         weights: The QP weights.
+        constraints: Extra linear rows ``G dq <= h`` at each configuration (obstacle avoidance
+            builds them), or None.
     """
 
     position_tolerance: float = 1e-4
@@ -71,6 +81,7 @@ class PlanOptions:
     ik_samples: int = 12
     seed: int = 0
     weights: QpWeights = field(default_factory=QpWeights)
+    constraints: InequalityRows | None = None
 
     def validated(self) -> PlanOptions:
         """Return self after checking every field; raise naming the first bad one."""
@@ -364,7 +375,10 @@ def _reach(
             r = _null_space(J, opts.weights) @ (q_goal - q)
             half = 0.5 * np.minimum(box.hi - q_row, q_row - box.lo).min()
             dq_ref = r * min(1.0, half / max(np.abs(r).max(), 1e-12))
-        dq = qp_step(J, e, box.lo - q, box.hi - q, opts.weights, dq_ref, solver=opts.solver)
+        G, h = _inequalities(opts, q)
+        dq = qp_step(
+            J, e, box.lo - q, box.hi - q, opts.weights, dq_ref, solver=opts.solver, G=G, h=h
+        )
         if dq is None:
             return _Row(q, False, k + 1, error_before, error)
         q = np.clip(q + dq, box.lo, box.hi)
@@ -380,9 +394,10 @@ def _escape(
     opts: PlanOptions,
     posture: float,
 ) -> NDArray:
-    """One row that holds ``T_hold`` as well as it can while moving the posture toward ``q_goal``."""
+    """One row that holds ``T_hold`` as well as it can while pulling the posture to ``q_goal``."""
     T, J_s = robot.kinematics(q)
     e = pose_error(T, T_hold)
+    G, h = _inequalities(opts, q)
     dq = qp_step(
         point_jacobian(T, J_s),
         e,
@@ -391,8 +406,16 @@ def _escape(
         replace(opts.weights, posture=posture),
         np.clip(q_goal - q, box.lo - q, box.hi - q),
         solver=opts.solver,
+        G=G,
+        h=h,
     )
     return q if dq is None else np.clip(q + dq, box.lo, box.hi)
+
+
+def _inequalities(opts: PlanOptions, q: NDArray) -> tuple[NDArray | None, NDArray | None]:
+    """The extra rows ``G dq <= h`` at ``q``, or ``(None, None)``."""
+    rows = None if opts.constraints is None else opts.constraints(q)
+    return (None, None) if rows is None else rows
 
 
 def _null_space(J: NDArray, weights: QpWeights) -> NDArray:
@@ -483,7 +506,8 @@ def _blend(
         dq_ref = np.clip(q0 + tau * (q_goal - q0) - q, box.lo - q, box.hi - q)
         e = pose_error(T, motion.at(tau))
         J = point_jacobian(T, J_s)
-        dq = qp_step(J, e, box.lo - q, box.hi - q, weights, dq_ref, solver=opts.solver)
+        G, h = _inequalities(opts, q)
+        dq = qp_step(J, e, box.lo - q, box.hi - q, weights, dq_ref, solver=opts.solver, G=G, h=h)
         iterations += 1
         if dq is not None:
             q = np.clip(q + dq, box.lo, box.hi)

@@ -10,6 +10,7 @@ at the world origin. The QP works with the *point* Jacobian of the end effector 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import daqp
 import numpy as np
@@ -95,6 +96,15 @@ def pinv_step(J_s: NDArray, gamma: NDArray, gamma_next: NDArray, beta: float = 1
 
 
 # --- the QP step ------------------------------------------------------------------------------
+
+
+class InequalityRows(Protocol):
+    """Extra linear constraints ``G dq <= h`` of the QP at a configuration ``q``.
+
+    Returns ``(G, h)`` with ``G`` of shape (m, n), or None when no row is active at ``q``.
+    """
+
+    def __call__(self, q: NDArray) -> tuple[NDArray, NDArray] | None: ...
 
 
 @dataclass(frozen=True)
