@@ -35,26 +35,26 @@
     <light name="sun" pos="0 0 3" dir="0 0 -1" directional="true" />
     <body name="s0_link">
       <joint name="s0" axis="0 0 1" range="-1.70168 1.70168" type="hinge" pos="0 0 0" />
-      <geom name="s0_geom" class="link" rgba="0.80 0.20 0.15 1" fromto="0 0 0 0.048790367902 0.048790367902 0.27035" />
+      <geom name="s0_geom" class="link" rgba="0.80 0.20 0.15 1" fromto="0 0 0 0.04879036790187179 0.04879036790187179 0.27035" />
       <body name="s1_link">
-        <joint name="s1" axis="-0.707106781187 0.707106781187 0" range="-2.147 1.047" type="hinge" pos="0.048790367902 0.048790367902 0.27035" />
-        <geom name="s1_geom" class="link" rgba="0.25 0.25 0.28 1" fromto="0.048790367902 0.048790367902 0.27035 0 0 0.27035" />
+        <joint name="s1" axis="-0.7071067811865476 0.7071067811865476 0" range="-2.147 1.047" type="hinge" pos="0.04879036790187179 0.04879036790187179 0.27035" />
+        <geom name="s1_geom" class="link" rgba="0.25 0.25 0.28 1" fromto="0.04879036790187179 0.04879036790187179 0.27035 0 0 0.27035" />
         <body name="e0_link">
-          <joint name="e0" axis="0.707106781187 0.707106781187 0" range="-3.05418 3.05418" type="hinge" pos="0 0 0.27035" />
-          <geom name="e0_geom" class="link" rgba="0.80 0.20 0.15 1" fromto="0 0 0.27035 0.306424723627 0.306424723627 0.20135" />
+          <joint name="e0" axis="0.7071067811865476 0.7071067811865476 0" range="-3.05418 3.05418" type="hinge" pos="0 0 0.27035" />
+          <geom name="e0_geom" class="link" rgba="0.80 0.20 0.15 1" fromto="0 0 0.27035 0.3064247236271904 0.3064247236271904 0.20135" />
           <body name="e1_link">
-            <joint name="e1" axis="-0.707106781187 0.707106781187 0" range="-0.05 2.618" type="hinge" pos="0.306424723627 0.306424723627 0.20135" />
-            <geom name="e1_geom" class="link" rgba="0.25 0.25 0.28 1" type="sphere" pos="0.306424723627 0.306424723627 0.20135" />
+            <joint name="e1" axis="-0.7071067811865476 0.7071067811865476 0" range="-0.05 2.618" type="hinge" pos="0.3064247236271904 0.3064247236271904 0.20135" />
+            <geom name="e1_geom" class="link" rgba="0.25 0.25 0.28 1" type="sphere" pos="0.3064247236271904 0.3064247236271904 0.20135" />
             <body name="w0_link">
-              <joint name="w0" axis="0.707106781187 0.707106781187 0" range="-3.059 3.059" type="hinge" pos="0.306424723627 0.306424723627 0.20135" />
-              <geom name="w0_geom" class="link" rgba="0.80 0.20 0.15 1" fromto="0.306424723627 0.306424723627 0.20135 0.571087720758 0.571087720758 0.19135" />
+              <joint name="w0" axis="0.7071067811865476 0.7071067811865476 0" range="-3.059 3.059" type="hinge" pos="0.3064247236271904 0.3064247236271904 0.20135" />
+              <geom name="w0_geom" class="link" rgba="0.80 0.20 0.15 1" fromto="0.3064247236271904 0.3064247236271904 0.20135 0.5710877207575032 0.5710877207575032 0.19135" />
               <body name="w1_link">
-                <joint name="w1" axis="-0.707106781187 0.707106781187 0" range="-1.5708 2.094" type="hinge" pos="0.571087720758 0.571087720758 0.19135" />
-                <geom name="w1_geom" class="link" rgba="0.25 0.25 0.28 1" type="sphere" pos="0.571087720758 0.571087720758 0.19135" />
+                <joint name="w1" axis="-0.7071067811865476 0.7071067811865476 0" range="-1.5708 2.094" type="hinge" pos="0.5710877207575032 0.5710877207575032 0.19135" />
+                <geom name="w1_geom" class="link" rgba="0.25 0.25 0.28 1" type="sphere" pos="0.5710877207575032 0.5710877207575032 0.19135" />
                 <body name="w2_link">
-                  <joint name="w2" axis="0.707106781187 0.707106781187 0" range="-3.059 3.059" type="hinge" pos="0.571087720758 0.571087720758 0.19135" />
-                  <geom name="w2_geom" class="link" rgba="0.80 0.20 0.15 1" fromto="0.571087720758 0.571087720758 0.19135 0.733386404709 0.733386404709 0.19135" />
-                  <site name="ee" pos="0.733386404709 0.733386404709 0.19135" quat="0.923879532511 0 0 -0.382683432365" />
+                  <joint name="w2" axis="0.7071067811865476 0.7071067811865476 0" range="-3.059 3.059" type="hinge" pos="0.5710877207575032 0.5710877207575032 0.19135" />
+                  <geom name="w2_geom" class="link" rgba="0.80 0.20 0.15 1" fromto="0.5710877207575032 0.5710877207575032 0.19135 0.7333864047093457 0.7333864047093457 0.19135" />
+                  <site name="ee" pos="0.7333864047093457 0.7333864047093457 0.19135" quat="0.9238795325112867 0 0 -0.3826834323650897" />
                 </body>
               </body>
             </body>
@@ -64,10 +64,10 @@
     </body>
     <geom name="floor" class="environment" type="plane" pos="0 0 -0.80865" size="2 2 0.05" rgba="0.85 0.85 0.85 1" />
     <body name="door" pos="0.5 0.797165 0.19135">
-      <joint name="door_hinge" type="hinge" axis="0 0 1" range="0 1.570796326795" />
+      <joint name="door_hinge" type="hinge" axis="0 0 1" range="0 1.5707963267948966" />
       <geom name="door_leaf" class="environment" type="box" pos="-0.29 0.02 0" size="0.29 0.02 1" />
-      <body name="knob" pos="-0.5 -0.06 0">
-        <joint name="knob_hinge" type="hinge" axis="0 -1 0" range="0 1.570796326795" />
+      <body name="knob" pos="-0.5 -0.06000000000000005 0">
+        <joint name="knob_hinge" type="hinge" axis="0 -1 0" range="0 1.5707963267948966" />
         <geom name="knob_shaft" class="environment" type="cylinder" fromto="0 0 0 0 0.06 0" size="0.01" rgba="0.75 0.75 0.78 1" />
         <geom name="knob_grip" class="environment" type="capsule" fromto="-0.05 0 0 0.02 0 0" size="0.012" rgba="0.75 0.75 0.78 1" />
         <site name="handle" size="0.015" rgba="0.1 0.6 0.9 1" />

@@ -61,9 +61,6 @@ ROBOT_CONTYPE, ROBOT_CONAFFINITY = 2, 1
 ENVIRONMENT_CONTYPE, ENVIRONMENT_CONAFFINITY = 1, 2
 """Collision bits of static scene geoms (doors, obstacles): they touch robot geoms only."""
 
-MJCF_DECIMALS = 12
-"""Decimal places of the numbers in generated MJCF (1e-12 m, 1e-12 rad)."""
-
 _MIN_LINK_LENGTH = 1e-6
 _LINK_COLORS = ("0.80 0.20 0.15 1", "0.25 0.25 0.28 1")
 _MJ_TYPES = {
@@ -519,12 +516,18 @@ def _anchors(
 
 
 def mjcf_numbers(values: ArrayLike) -> str:
-    """Numbers for an MJCF attribute, space separated, rounded to 1e-12 (``1`` rather than
-    ``1.0``, ``0.19135`` rather than ``0.19134999999999996``)."""
+    """Numbers for an MJCF attribute, space separated, each the shortest decimal within one unit
+    in the last place (``0.19135``, not ``0.19134999999999996``; 2π keeps every digit).
+    Magnitudes below 1e-15 are written as ``0``."""
     out = []
     for x in np.atleast_1d(np.asarray(values, dtype=float)):
-        s = repr(round(float(x), MJCF_DECIMALS) + 0.0)
-        out.append(s[:-2] if s.endswith(".0") else s)
+        x = 0.0 if abs(x) < 1e-15 else float(x)
+        tol = float(np.spacing(abs(x)))
+        for digits in range(1, 18):
+            text = f"{x:.{digits}g}"
+            if abs(float(text) - x) <= tol:
+                break
+        out.append(text)
     return " ".join(out)
 
 
