@@ -21,6 +21,7 @@ for the package's inner loops.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -66,17 +67,14 @@ class ScrewParameters(NamedTuple):
 
 
 def _qmul(a: NDArray, b: NDArray) -> NDArray:
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ],
-        axis=-1,
-    )
+    aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = aw * bw - ax * bx - ay * by - az * bz
+    out[..., 1] = aw * bx + ax * bw + ay * bz - az * by
+    out[..., 2] = aw * by - ax * bz + ay * bw + az * bx
+    out[..., 3] = aw * bz + ax * by - ay * bx + az * bw
+    return out
 
 
 def _qconj(q: NDArray) -> NDArray:
@@ -106,17 +104,19 @@ def _quat_from_matrix(R: NDArray) -> NDArray:
 
 
 def _quat_to_matrix(q: NDArray) -> NDArray:
-    w, x, y, z = np.moveaxis(q, -1, 0)
+    # Homogeneous of degree 2 in q (w² + x² − y² − z² rather than 1 − 2(y² + z²)): the same for
+    # a unit q, and a quadratic form, which ScrewMotion relies on.
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     R = np.empty((*q.shape[:-1], 3, 3))
-    R[..., 0, 0] = 1.0 - 2.0 * (y * y + z * z)
+    R[..., 0, 0] = w * w + x * x - y * y - z * z
     R[..., 0, 1] = 2.0 * (x * y - w * z)
     R[..., 0, 2] = 2.0 * (x * z + w * y)
     R[..., 1, 0] = 2.0 * (x * y + w * z)
-    R[..., 1, 1] = 1.0 - 2.0 * (x * x + z * z)
+    R[..., 1, 1] = w * w - x * x + y * y - z * z
     R[..., 1, 2] = 2.0 * (y * z - w * x)
     R[..., 2, 0] = 2.0 * (x * z - w * y)
     R[..., 2, 1] = 2.0 * (y * z + w * x)
-    R[..., 2, 2] = 1.0 - 2.0 * (x * x + y * y)
+    R[..., 2, 2] = w * w - x * x - y * y + z * z
     return R
 
 
@@ -160,13 +160,19 @@ def _dq_shorter(A: NDArray) -> NDArray:
     return np.where(A[..., :1] < 0.0, -A, A)
 
 
-def _sinc(a: NDArray) -> NDArray:
-    """sin(a) / a."""
+def _sinc(a: NDArray | float) -> NDArray | float:
+    """sin(a) / a, for an array or (faster) a float."""
+    if isinstance(a, float):
+        return math.sin(a) / a if a > _SERIES_ANGLE else 1.0 - a * a / 6.0 + a**4 / 120.0
     return np.sinc(a / np.pi)
 
 
-def _sinc_derivative_over_a(a: NDArray) -> NDArray:
-    """(a·cos a − sin a) / a³, the derivative of sin(a)/a divided by a."""
+def _sinc_derivative_over_a(a: NDArray | float) -> NDArray | float:
+    """(a·cos a − sin a) / a³, the derivative of sin(a)/a divided by a, for an array or a float."""
+    if isinstance(a, float):
+        if a > _SERIES_ANGLE:
+            return (a * math.cos(a) - math.sin(a)) / a**3
+        return -1.0 / 3.0 + a * a / 30.0 - a**4 / 840.0
     small = a < _SERIES_ANGLE
     a_safe = np.where(small, 1.0, a)
     a2 = a * a

@@ -11,8 +11,8 @@ on it lies on one constant screw: equal steps in τ are equal rigid motions.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from functools import cached_property
+import math
+from dataclasses import dataclass, field
 from typing import NamedTuple, Protocol
 
 import numpy as np
@@ -22,13 +22,14 @@ from ._checks import as_array, as_transform
 from .dualquat import (
     ScrewParameters,
     _dq_conj,
-    _dq_exp,
     _dq_from_transform,
     _dq_log,
     _dq_mul,
     _dq_to_pose,
     _dq_to_transform,
     _screw_parameters,
+    _sinc,
+    _sinc_derivative_over_a,
 )
 from .errors import InvalidInputError, UnknownChoiceError
 
@@ -42,6 +43,13 @@ class ScrewMotion:
     Build it with :meth:`between`; sample it with :meth:`at` (no input checks, vectorised over
     ``tau``), which is what a planner's inner loop should call.
 
+    With ``(φ, ψ) = ξ/2`` and ``a = |τ|·|φ|``, the power of the relative motion is
+    ``C(τ) = exp(τ(φ + εψ)) = cos a + s·τ·(φ + εψ) − ε·s·τ²·(φ·ψ) + ε·k·τ³·(φ·ψ)·φ`` with
+    ``s = sin(a)/a`` and ``k = (a cos a − sin a)/a³`` (well conditioned for every angle). So
+    ``A(τ) = A_start ⊗ C(τ) = c(τ) @ B`` with four coefficients ``c(τ)`` and a fixed 4x8 ``B``,
+    and since ``T`` is a quadratic form in ``A``, ``T(τ) = (c ⊗ c) @ N`` with a fixed 16x16 ``N``:
+    both are precomputed here.
+
     Attributes:
         A_start: Unit dual quaternion of ``T_start``, shape (8,).
         twist: Twist ``ξ = (ω, v)`` of ``T_start⁻¹ T_goal`` in the start frame, shorter way
@@ -50,6 +58,26 @@ class ScrewMotion:
 
     A_start: NDArray
     twist: NDArray
+    _half_angle: float = field(init=False, repr=False)
+    _B: NDArray = field(init=False, repr=False)
+    _N: NDArray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        phi, psi = 0.5 * self.twist[:3], 0.5 * self.twist[3:]
+        phi_psi = float(phi @ psi)
+        C = np.zeros((4, 8))
+        C[0, 0] = 1.0  # times cos a
+        C[1, 1:4], C[1, 5:] = phi, psi  # times s·τ
+        C[2, 4] = -phi_psi  # times s·τ²
+        C[3, 5:] = phi_psi * phi  # times k·τ³
+        B = _dq_mul(self.A_start, C)
+        # Polarise the quadratic form A -> T(A): N[a, b] = (T(B_a + B_b) − T(B_a) − T(B_b)) / 2.
+        T_sum = _homogeneous_transform(B[:, None, :] + B[None, :, :])
+        T_one = _homogeneous_transform(B)
+        N = 0.5 * (T_sum - T_one[:, None] - T_one[None, :])
+        object.__setattr__(self, "_half_angle", float(np.linalg.norm(phi)))
+        object.__setattr__(self, "_B", B)
+        object.__setattr__(self, "_N", N.reshape(16, 16))
 
     @classmethod
     def between(cls, T_start: ArrayLike, T_goal: ArrayLike) -> ScrewMotion:
@@ -62,24 +90,31 @@ class ScrewMotion:
         A_goal = _dq_from_transform(as_transform(T_goal, "T_goal"))
         return cls(A_start=A_start, twist=_dq_log(_dq_mul(_dq_conj(A_start), A_goal)))
 
+    def _coefficients(self, tau: ArrayLike) -> NDArray:
+        """``c(τ) = (cos a, s·τ, s·τ², k·τ³)``, shape (4,) or (k, 4)."""
+        if np.ndim(tau) == 0:
+            t = float(tau)  # type: ignore[arg-type]
+            a = abs(t) * self._half_angle
+            s = _sinc(a)
+            return np.array([math.cos(a), s * t, s * t * t, _sinc_derivative_over_a(a) * t**3])
+        t = np.asarray(tau, dtype=float)
+        a = np.abs(t) * self._half_angle
+        s = _sinc(a)
+        k = _sinc_derivative_over_a(a)
+        return np.stack([np.cos(a), s * t, s * t * t, k * t**3], axis=-1)
+
     def dual_quaternion_at(self, tau: ArrayLike) -> NDArray:
         """``A(τ) = A_start ⊗ exp(τ ξ)``, (8,) or (k, 8); continuous in ``τ`` (no sign flips)."""
-        t = np.asarray(tau, dtype=float)
-        return _dq_mul(self.A_start, _dq_exp(t[..., None] * self.twist))
+        return self._coefficients(tau) @ self._B
 
     def at(self, tau: ArrayLike) -> NDArray:
         """The pose ``T(τ)``: (4, 4) for a scalar ``tau``, (k, 4, 4) for an array of k values.
 
-        Computed as ``T_start · exp([τ ξ])`` with the closed-form exponential of se(3) (Lynch &
-        Park, Prop. 3.25), which is what a planner's inner loop wants. Not checked: ``tau``
-        outside [0, 1] extrapolates along the same screw.
+        Not checked: ``tau`` outside [0, 1] extrapolates along the same screw.
         """
-        t = np.asarray(tau, dtype=float)
-        return self._T_start @ _se3_exp(self.twist, t)
-
-    @cached_property
-    def _T_start(self) -> NDArray:
-        return _dq_to_transform(self.A_start)
+        c = self._coefficients(tau)
+        cc = (c[..., :, None] * c[..., None, :]).reshape(*c.shape[:-1], 16)
+        return (cc @ self._N).reshape(*c.shape[:-1], 4, 4)
 
     def pose_at(self, tau: ArrayLike) -> tuple[NDArray, NDArray]:
         """Position ``p(τ)`` (..., 3) and unit quaternion ``Q(τ)`` (..., 4), continuous in ``τ``."""
@@ -116,24 +151,11 @@ class ScrewMotion:
         return (_dq_to_transform(self.A_start) @ np.append(np.cross(s.u, s.m), 1.0))[:3]
 
 
-def _se3_exp(twist: NDArray, tau: NDArray) -> NDArray:
-    """``exp([τ ξ])`` for a twist ``ξ = (ω, v)`` and τ of any shape: (..., 4, 4)."""
-    omega, v = twist[:3], twist[3:]
-    theta = float(np.linalg.norm(omega))
-    T = np.zeros((*tau.shape, 4, 4))
-    T[..., 3, 3] = 1.0
-    if theta < 1e-12:
-        T[..., :3, :3] = np.eye(3)
-        T[..., :3, 3] = tau[..., None] * v
-        return T
-    w = omega / theta
-    W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-    W2 = W @ W
-    phi = (tau * theta)[..., None, None]
-    T[..., :3, :3] = np.eye(3) + np.sin(phi) * W + (1.0 - np.cos(phi)) * W2
-    G = np.eye(3) * phi + (1.0 - np.cos(phi)) * W + (phi - np.sin(phi)) * W2
-    T[..., :3, 3] = G @ (v / theta)
-    return T
+def _homogeneous_transform(A: NDArray) -> NDArray:
+    """``T(A)`` as a quadratic form in ``A`` (..., 8), flattened (..., 16): ``T33 = |Q|²``."""
+    T = _dq_to_transform(A)
+    T[..., 3, 3] = np.sum(A[..., :4] ** 2, axis=-1)
+    return T.reshape(*A.shape[:-1], 16)
 
 
 def sclerp(T_start: ArrayLike, T_goal: ArrayLike, tau: ArrayLike) -> NDArray:

@@ -96,6 +96,13 @@ def test_pure_translation_and_pure_rotation():
     assert np.abs(path[:, :3, 3] - T0[:3, 3]).max() < 1e-12
 
 
+@pytest.mark.parametrize("angle", [1e-12, 1e-9, 1e-6, 1e-3])
+def test_tiny_rotation_equals_mink(angle):
+    T0 = _transform(_rotation((0.3, 1, 0), 2.0), (0.3, -0.2, 0.5))
+    T1 = T0 @ _transform(_rotation((1, 2, 3), angle), (0.4, -1.0, 0.2))
+    assert np.abs(sclerp(T0, T1, TAUS) - _mink_path(T0, T1, TAUS)).max() < 1e-10
+
+
 @FAST
 @given(_poses, _poses)
 def test_poses_lie_on_one_constant_screw(g0, g1):
