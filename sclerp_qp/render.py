@@ -20,6 +20,7 @@ from PIL import Image
 from .errors import SclerpQPError
 
 WIDTH, HEIGHT = 640, 480
+GIF_WIDTH, GIF_HEIGHT = 480, 360
 GIF_FRAMES = 60
 """Frames of an animated GIF (the rows are subsampled to this many)."""
 GIF_SECONDS = 4.0
@@ -34,9 +35,9 @@ class Camera:
 
     def __init__(
         self,
-        lookat: Sequence[float] = (0.3, 0.45, 0.25),
-        distance: float = 2.3,
-        azimuth: float = -135.0,
+        lookat: Sequence[float] = (0.25, 0.4, 0.1),
+        distance: float = 2.6,
+        azimuth: float = 150.0,
         elevation: float = -25.0,
     ) -> None:
         self.lookat, self.distance = np.asarray(lookat, dtype=float), float(distance)
@@ -77,8 +78,13 @@ def render_frames(
     camera: Camera | None = None,
     width: int = WIDTH,
     height: int = HEIGHT,
+    shadows: bool = True,
 ) -> list[NDArray[np.uint8]]:
     """Render one RGB image (height, width, 3) per row of ``qpos`` (N, model.nq).
+
+    Shadows cost most of the time under software OpenGL (about 0.2 s a frame against 0.04 s);
+    ``shadows=False`` leaves them out. The headlight is brightened while rendering (a scene lit
+    from above leaves vertical faces, such as a door, dark) and restored afterwards.
 
     Raises:
         RenderUnavailable: If no OpenGL context can be made.
@@ -86,6 +92,10 @@ def render_frames(
     cam = (camera or Camera()).mjv()
     data = mujoco.MjData(model)
     renderer = offscreen_renderer(model, width, height)
+    renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
+    light = model.vis.headlight
+    saved = light.ambient.copy(), light.diffuse.copy()
+    light.ambient[:], light.diffuse[:] = 0.35, 0.6
     try:
         frames = []
         for row in np.atleast_2d(qpos):
@@ -95,6 +105,7 @@ def render_frames(
             frames.append(renderer.render().copy())
         return frames
     finally:
+        light.ambient[:], light.diffuse[:] = saved
         renderer.close()
 
 
@@ -148,7 +159,7 @@ def render_motion(
         save_png(image, folder / f"frame_{k}_{label}.png")
         for k, (label, image) in enumerate(zip(labels, stills, strict=True))
     ]
-    frames = render_frames(model, qpos[subsample(len(qpos))], camera)
+    frames = render_frames(model, qpos[subsample(len(qpos))], camera, GIF_WIDTH, GIF_HEIGHT, False)
     files.append(save_gif(frames, folder / "motion.gif", GIF_SECONDS))
     return files
 
