@@ -96,11 +96,28 @@ def test_pure_translation_and_pure_rotation():
     assert np.abs(path[:, :3, 3] - T0[:3, 3]).max() < 1e-12
 
 
+def _expm(X: np.ndarray, terms: int = 30) -> np.ndarray:
+    """Taylor series of the matrix exponential: an independent reference for |X| of order 1."""
+    out, term = np.eye(len(X)), np.eye(len(X))
+    for n in range(1, terms):
+        term = term @ X / n
+        out = out + term
+    return out
+
+
 @pytest.mark.parametrize("angle", [1e-12, 1e-9, 1e-6, 1e-3])
-def test_tiny_rotation_equals_mink(angle):
+def test_tiny_rotation_equals_exponential(angle):
+    # mink's SE3 log/exp lose up to ~0.4 * angle here (3.6e-7 m at 1e-6 rad), so the reference
+    # is T_start · expm(τ [ξ]) for a known twist ξ instead.
+    u = np.array([1.0, 2.0, 3.0]) / np.sqrt(14.0)
+    omega, v = angle * u, np.array([0.4, -1.0, 0.2])
+    X = np.zeros((4, 4))
+    X[:3, :3] = [[0, -omega[2], omega[1]], [omega[2], 0, -omega[0]], [-omega[1], omega[0], 0]]
+    X[:3, 3] = v
     T0 = _transform(_rotation((0.3, 1, 0), 2.0), (0.3, -0.2, 0.5))
-    T1 = T0 @ _transform(_rotation((1, 2, 3), angle), (0.4, -1.0, 0.2))
-    assert np.abs(sclerp(T0, T1, TAUS) - _mink_path(T0, T1, TAUS)).max() < 1e-10
+    T1 = T0 @ _expm(X)
+    reference = np.stack([T0 @ _expm(t * X) for t in TAUS])
+    assert np.abs(sclerp(T0, T1, TAUS) - reference).max() < 1e-12
 
 
 @FAST
