@@ -15,8 +15,8 @@ from .ik import Kinematic
 from .result import LimitViolation
 from .screw import ScrewMotion
 
-_SAMPLES = 513
-_REFINE = 40
+_SAMPLES = 257
+_REFINE = 24
 
 
 @dataclass(frozen=True)

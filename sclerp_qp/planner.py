@@ -275,18 +275,20 @@ def _track(
 ) -> _Track:
     """Follow ``sclerp(T_start, T_goal, tau)`` from ``q0``; stop at tau = 1 or where it sticks.
 
-    Each row targets the next tau; up to four QP iterations (the row's displacement bounded by the
-    per-joint step) drive the pose error to a fraction of the tolerances. A target that cannot be
-    reached halves the tau increment and is retried from the same row; six halvings mean the screw
-    is blocked here. With a goal configuration ``q_goal`` the redundancy is steered toward it (a
-    posture term projected into the task's null space), and a blocked screw gets up to
-    ``_ESCAPES`` escape rows: hold the current target while pulling the posture toward ``q_goal``
-    (at some cost in deviation), which gets an arm out of a stretched or limit-pinned start.
+    Each row targets the next tau; up to four QP iterations (the row's displacement bounded by
+    the per-joint step) drive the pose error within the tolerances (a third of them at the
+    goal). A target that cannot be reached halves the tau increment and is retried from the same
+    row; six halvings mean the screw is blocked here. With a goal configuration ``q_goal`` the
+    redundancy is steered toward it (a posture term projected into the task's null space), and a
+    blocked screw gets up to ``_ESCAPES`` escape rows: hold the current target while pulling the
+    posture toward ``q_goal`` with a growing weight, which can get an arm out of a stretched or
+    limit-pinned start.
     """
     step = _step_bounds(robot, opts)
     margin = 1e-9 * (robot.upper - robot.lower)
     lower, upper = robot.lower + margin, robot.upper - margin
-    tol = (0.3 * opts.position_tolerance, 0.3 * opts.orientation_tolerance)
+    tol_path = (opts.position_tolerance, opts.orientation_tolerance)
+    tol_goal = (0.3 * opts.position_tolerance, 0.3 * opts.orientation_tolerance)
     motion = ScrewMotion.between(T_start, T_goal)
     dist = screw_distance(T_start, T_goal)
     dtau_max = 1.0 / max(1.0, dist.translation / 0.01, dist.angle / 0.03)
@@ -296,9 +298,11 @@ def _track(
     while tau < 1.0 and iterations < opts.max_iterations:
         tau_next = min(1.0, tau + dtau)
         box = _RowBox(np.maximum(lower, q - step), np.minimum(upper, q + step))
-        row = _reach(robot, q, motion.at(tau_next), box, tol, opts, q_goal)
+        T_target = motion.at(tau_next)
+        tol = tol_goal if tau_next >= 1.0 else tol_path
+        row = _reach(robot, q, T_target, box, tol, opts, q_goal)
         if not row.ok and q_goal is not None:
-            row = _reach(robot, q, motion.at(tau_next), box, tol, opts, None)
+            row = _reach(robot, q, T_target, box, tol, opts, None)
         iterations += row.solves
         if row.ok:
             q, tau = row.q, tau_next
@@ -420,8 +424,7 @@ def _inequalities(opts: PlanOptions, q: NDArray) -> tuple[NDArray | None, NDArra
 
 def _null_space(J: NDArray, weights: QpWeights) -> NDArray:
     """The projector ``I - J_w^+ J_w`` onto the null space of the weighted task Jacobian."""
-    w = np.array([weights.position] * 3 + [weights.orientation] * 3)
-    Jw = w[:, None] * J
+    Jw = weights.task[:, None] * J
     return np.eye(J.shape[1]) - Jw.T @ np.linalg.solve(Jw @ Jw.T + 1e-10 * np.eye(6), Jw)
 
 

@@ -9,7 +9,9 @@ at the world origin. The QP works with the *point* Jacobian of the end effector 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Protocol
 
 import daqp
@@ -28,17 +30,17 @@ def hat(w: NDArray) -> NDArray:
 def rotation_vector(R: NDArray) -> NDArray:
     """The rotation vector ``theta * u`` of a rotation matrix (log of SO(3)), exact near pi."""
     w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    s = 0.5 * np.linalg.norm(w)
-    cos = np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0)
-    theta = np.arctan2(s, cos)
+    s = 0.5 * math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    cos = min(1.0, max(-1.0, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))
+    theta = math.atan2(s, cos)
     if theta < 1e-9:
         return 0.5 * w
-    if np.pi - theta > 1e-4:
-        return theta / (2.0 * s) * w
+    if math.pi - theta > 1e-4:
+        return (theta / (2.0 * s)) * w
     # Near pi the skew part vanishes: take the axis from the symmetric part, sign from w.
     B = 0.5 * (R + R.T) - cos * np.eye(3)
     k = int(np.argmax(np.diag(B)))
-    u = B[k] / np.sqrt(max(B[k, k], 1e-300))
+    u = B[k] / math.sqrt(max(B[k, k], 1e-300))
     u /= np.linalg.norm(u)
     if u @ w < 0.0:
         u = -u
@@ -124,6 +126,11 @@ class QpWeights:
     damping: float = 1e-6
     posture: float = 1e-3
 
+    @cached_property
+    def task(self) -> NDArray:
+        """The diagonal of the task weight ``W`` (6,): position, then orientation."""
+        return np.array([self.position] * 3 + [self.orientation] * 3)
+
 
 def qp_step(
     J: NDArray,
@@ -164,7 +171,7 @@ def qp_step(
         The joint displacement ``dq``, or None if the solver found no solution.
     """
     n = J.shape[1]
-    w = np.array([weights.position] * 3 + [weights.orientation] * 3)
+    w = weights.task
     WJ = w[:, None] * J
     H = WJ.T @ WJ
     c = -(WJ.T @ (w * e))
@@ -181,13 +188,16 @@ def qp_step(
     return np.clip(x, lb, ub)
 
 
+_NO_ROWS = [np.zeros((0, n)) for n in range(33)]
+
+
 def _solve_daqp(
     H: NDArray, c: NDArray, lb: NDArray, ub: NDArray, G: NDArray | None, h: NDArray | None
 ) -> NDArray | None:
     """DAQP called directly: the box as simple bounds, ``G dq <= h`` as general rows."""
     n = H.shape[0]
     if G is None or len(G) == 0:
-        A = np.zeros((0, n))
+        A = _NO_ROWS[n] if n < len(_NO_ROWS) else np.zeros((0, n))
         bu, bl = ub, lb
     else:
         A = np.ascontiguousarray(G, dtype=float)
