@@ -7,6 +7,9 @@
   -->
   <compiler angle="radian" autolimits="true" />
   <option gravity="0 0 0" />
+  <visual>
+    <headlight ambient="0.35 0.35 0.35" diffuse="0.6 0.6 0.6" />
+  </visual>
   <default>
     <default class="link">
       <geom type="capsule" size="0.035" contype="2" conaffinity="1" density="1000" />

@@ -561,6 +561,8 @@ def _screw_chain_mjcf(
     )
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
     ET.SubElement(root, "option", gravity="0 0 0")
+    visual = ET.SubElement(root, "visual")
+    ET.SubElement(visual, "headlight", ambient="0.35 0.35 0.35", diffuse="0.6 0.6 0.6")
     default = ET.SubElement(root, "default")
     link = ET.SubElement(default, "default", {"class": "link"})
     ET.SubElement(
