@@ -62,6 +62,7 @@ ENVIRONMENT_CONTYPE, ENVIRONMENT_CONAFFINITY = 1, 2
 """Collision bits of static scene geoms (doors, obstacles): they touch robot geoms only."""
 
 _MIN_LINK_LENGTH = 1e-6
+_IDENTITY = np.eye(4)
 _LINK_COLORS = ("0.80 0.20 0.15 1", "0.25 0.25 0.28 1")
 _MJ_TYPES = {
     int(mujoco.mjtJoint.mjJNT_HINGE): "revolute",
@@ -164,6 +165,11 @@ class Robot:
         self._origin = np.zeros(3)
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
+        # Views into self.data, which lives as long as the Robot; reading them is cheaper than
+        # indexing data.* on every call.
+        self._qpos = self.data.qpos
+        self._site_R = self.data.site_xmat[site_id].reshape(3, 3)
+        self._site_p = self.data.site_xpos[site_id]
         mujoco.mj_kinematics(model, self.data)
 
     # -- constructors ---------------------------------------------------------------------------
@@ -353,7 +359,7 @@ class Robot:
     def fk(self, q: ArrayLike) -> NDArray[np.float64]:
         """Forward kinematics: the 4x4 pose ``T_world_ee`` at ``q``."""
         q = self.check_q(q)
-        self.data.qpos[self._qpos_index] = q
+        self._qpos[self._qpos_index] = q
         mujoco.mj_kinematics(self.model, self.data)
         return self._site_pose()
 
@@ -371,7 +377,7 @@ class Robot:
             The 4x4 end-effector pose and the 6 x n spatial Jacobian, both fresh arrays.
         """
         m, d = self.model, self.data
-        d.qpos[self._qpos_index] = q
+        self._qpos[self._qpos_index] = q
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         # The Jacobian of the body point at the world origin is the spatial Jacobian directly.
@@ -382,10 +388,9 @@ class Robot:
         return self._site_pose(), J
 
     def _site_pose(self) -> NDArray[np.float64]:
-        T = np.empty((4, 4))
-        T[:3, :3] = self.data.site_xmat[self.site_id].reshape(3, 3)
-        T[:3, 3] = self.data.site_xpos[self.site_id]
-        T[3] = (0.0, 0.0, 0.0, 1.0)
+        T = _IDENTITY.copy()
+        T[:3, :3] = self._site_R
+        T[:3, 3] = self._site_p
         return T
 
 
