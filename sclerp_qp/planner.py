@@ -308,8 +308,8 @@ def _track(
             q, tau = row.q, tau_next
             rows.append(q.copy())
             dtau, escapes = min(dtau_max, 1.5 * dtau), 0
-        elif row.error_after < 0.9 * row.error_before:
-            q = row.q  # off the screw (after an escape): a row that closes half the gap
+        elif escapes and row.error_after < 0.9 * row.error_before:
+            q = row.q  # off the screw after an escape: a row that closes part of the gap
             rows.append(q.copy())
         elif dtau > dtau_max / 64.0:
             dtau *= 0.5

@@ -10,6 +10,7 @@ at the world origin. The QP works with the *point* Jacobian of the end effector 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Protocol
@@ -182,11 +183,20 @@ def qp_step(
     if solver == "daqp":
         x = _solve_daqp(H, c, lb, ub, G, h)
     else:
-        x = qpsolvers.solve_qp(H, c, G=G, h=h, lb=lb, ub=ub, solver=solver)
+        with warnings.catch_warnings():  # qpsolvers' dense-to-sparse notes, osqp's deprecations
+            warnings.simplefilter("ignore")
+            x = qpsolvers.solve_qp(
+                H, c, G=G, h=h, lb=lb, ub=ub, solver=solver, **_SOLVER_OPTIONS.get(solver, {})
+            )
     if x is None:
         return None
     return np.clip(x, lb, ub)
 
+
+_SOLVER_OPTIONS: dict[str, dict[str, object]] = {
+    # ADMM stops at 1e-3 by default, which makes each step 30% wrong; polish to the exact optimum.
+    "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polish": True, "max_iter": 20_000},
+}
 
 _NO_ROWS = [np.zeros((0, n)) for n in range(33)]
 
