@@ -67,9 +67,13 @@ class ScrewParameters(NamedTuple):
 
 
 def _qmul(a: NDArray, b: NDArray) -> NDArray:
-    aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
-    bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    if a.ndim == 1 and b.ndim == 1:  # Python floats are much faster than 0-d arrays
+        (aw, ax, ay, az), (bw, bx, by, bz) = a.tolist(), b.tolist()
+        out = np.empty(4)
+    else:
+        aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+        bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
+        out = np.empty(np.broadcast_shapes(a.shape, b.shape))
     out[..., 0] = aw * bw - ax * bx - ay * by - az * bz
     out[..., 1] = aw * bx + ax * bw + ay * bz - az * by
     out[..., 2] = aw * by - ax * bz + ay * bw + az * bx
@@ -84,21 +88,20 @@ def _qconj(q: NDArray) -> NDArray:
 def _quat_from_matrix(R: NDArray) -> NDArray:
     # Each row of the symmetric matrix K is 4·q_i·q; take the row with the largest diagonal entry
     # (|q_i| >= 1/2 there), which is well conditioned for every rotation (Shepperd's method).
-    r = R
-    t = r[..., 0, 0] + r[..., 1, 1] + r[..., 2, 2]
-    k = np.empty((*R.shape[:-2], 4, 4))
-    k[..., 0, 0] = 1.0 + t
-    k[..., 1, 1] = 1.0 + 2.0 * r[..., 0, 0] - t
-    k[..., 2, 2] = 1.0 + 2.0 * r[..., 1, 1] - t
-    k[..., 3, 3] = 1.0 + 2.0 * r[..., 2, 2] - t
-    k[..., 0, 1] = k[..., 1, 0] = r[..., 2, 1] - r[..., 1, 2]
-    k[..., 0, 2] = k[..., 2, 0] = r[..., 0, 2] - r[..., 2, 0]
-    k[..., 0, 3] = k[..., 3, 0] = r[..., 1, 0] - r[..., 0, 1]
-    k[..., 1, 2] = k[..., 2, 1] = r[..., 0, 1] + r[..., 1, 0]
-    k[..., 1, 3] = k[..., 3, 1] = r[..., 0, 2] + r[..., 2, 0]
-    k[..., 2, 3] = k[..., 3, 2] = r[..., 1, 2] + r[..., 2, 1]
-    i = np.argmax(np.diagonal(k, axis1=-2, axis2=-1), axis=-1)
-    q = np.take_along_axis(k, i[..., None, None], axis=-2)[..., 0, :]
+    rows = R.tolist() if R.ndim == 2 else np.moveaxis(R, (-2, -1), (0, 1))
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rows
+    K = np.array(
+        [
+            [1.0 + r00 + r11 + r22, r21 - r12, r02 - r20, r10 - r01],
+            [r21 - r12, 1.0 + r00 - r11 - r22, r01 + r10, r02 + r20],
+            [r02 - r20, r01 + r10, 1.0 - r00 + r11 - r22, r12 + r21],
+            [r10 - r01, r02 + r20, r12 + r21, 1.0 - r00 - r11 + r22],
+        ]
+    )
+    if R.ndim > 2:
+        K = np.moveaxis(K, (0, 1), (-2, -1))
+    i = np.argmax(np.diagonal(K, axis1=-2, axis2=-1), axis=-1)
+    q = np.take_along_axis(K, i[..., None, None], axis=-2)[..., 0, :]
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     return np.where(q[..., :1] < 0.0, -q, q)
 
@@ -106,7 +109,7 @@ def _quat_from_matrix(R: NDArray) -> NDArray:
 def _quat_to_matrix(q: NDArray) -> NDArray:
     # Homogeneous of degree 2 in q (w² + x² − y² − z² rather than 1 − 2(y² + z²)): the same for
     # a unit q, and a quadratic form, which ScrewMotion relies on.
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    w, x, y, z = q.tolist() if q.ndim == 1 else (q[..., 0], q[..., 1], q[..., 2], q[..., 3])
     R = np.empty((*q.shape[:-1], 3, 3))
     R[..., 0, 0] = w * w + x * x - y * y - z * z
     R[..., 0, 1] = 2.0 * (x * y - w * z)

@@ -71,9 +71,10 @@ class ScrewMotion:
         C[2, 4] = -phi_psi  # times s·τ²
         C[3, 5:] = phi_psi * phi  # times k·τ³
         B = _dq_mul(self.A_start, C)
-        # Polarise the quadratic form A -> T(A): N[a, b] = (T(B_a + B_b) − T(B_a) − T(B_b)) / 2.
+        # Polarise the quadratic form A -> T(A): N[a, b] = (T(B_a + B_b) − T(B_a) − T(B_b)) / 2,
+        # where T(B_a) = T(2 B_a) / 4 is the diagonal of the first term.
         T_sum = _homogeneous_transform(B[:, None, :] + B[None, :, :])
-        T_one = _homogeneous_transform(B)
+        T_one = 0.25 * T_sum[np.arange(4), np.arange(4)]
         N = 0.5 * (T_sum - T_one[:, None] - T_one[None, :])
         object.__setattr__(self, "_half_angle", float(np.linalg.norm(phi)))
         object.__setattr__(self, "_B", B)
