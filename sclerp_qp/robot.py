@@ -324,8 +324,9 @@ class Robot:
         """The robot's MJCF.
 
         Robots made by :meth:`from_screws` (or from MJCF text) return that text verbatim, at full
-        precision. Otherwise this is MuJoCo's serialisation of the spec, which rounds numbers to
-        six significant digits.
+        precision, unless the Robot had to change the model (a site added at a body, a range
+        given to an unlimited hinge, a name to an unnamed joint). Otherwise this is MuJoCo's
+        serialisation of the spec, which rounds numbers to six significant digits.
         """
         return self._xml if self._xml is not None else self._spec.to_xml()
 
