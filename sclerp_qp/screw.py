@@ -5,8 +5,9 @@ The screw motion from ``T_start`` to ``T_goal`` is
     T(τ) = T_start · exp(τ · log(T_start⁻¹ · T_goal)),    τ in [0, 1],
 
 computed with unit dual quaternions as ``A(τ) = A_start ⊗ (A_start* ⊗ A_goal)^τ``, the shorter way
-round (the relative rotation turns by at most π). It equals mink's ``SE3.interpolate``. Every pose
-on it lies on one constant screw: equal steps in τ are equal rigid motions.
+round (the relative rotation turns by at most π). It equals mink's ``SE3.interpolate`` to ~1e-15
+except below ~1e-5 rad, where mink's small-angle branch (``V ≈ R``) is off by about ½·θ·|v|.
+Every pose on it lies on one constant screw: equal steps in τ are equal rigid motions.
 """
 
 from __future__ import annotations
