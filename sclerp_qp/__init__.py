@@ -18,6 +18,7 @@ from .errors import (
     SclerpQPError,
     UnknownChoiceError,
 )
+from .obstacles import Box, Capsule, ObstacleAvoidance, Sphere
 from .planner import METHODS, PlanOptions, plan, plan_sequence
 from .result import LimitViolation, PlanResult, Status
 from .robot import Robot
@@ -34,6 +35,8 @@ from .screw import (
 
 __all__ = [
     "METHODS",
+    "Box",
+    "Capsule",
     "InvalidConfigurationError",
     "InvalidInputError",
     "InvalidObstacleError",
@@ -42,6 +45,7 @@ __all__ = [
     "InvalidTransformError",
     "KinlibSchedule",
     "LimitViolation",
+    "ObstacleAvoidance",
     "PlanOptions",
     "PlanResult",
     "Robot",
@@ -49,6 +53,7 @@ __all__ = [
     "ScrewDistance",
     "ScrewMotion",
     "SeedSchedule",
+    "Sphere",
     "Status",
     "StepSchedule",
     "UnknownChoiceError",

@@ -34,6 +34,7 @@ from .dualquat import dq_conj, dq_from_transform, dq_mul, dq_pow, dq_to_pose, dq
 from .errors import InvalidConfigurationError, InvalidInputError, UnknownChoiceError
 from .evaluate import evaluate_path
 from .ik import IkSolution, Kinematic, goal_configurations, solve_ik
+from .obstacles import ObstacleAvoidance, blocked_message, check_obstacles, stack_rows
 from .result import PlanResult, Status
 from .screw import ScrewMotion, get_schedule, screw_distance
 from .steps import (
@@ -68,6 +69,11 @@ class PlanOptions:
         weights: The QP weights.
         constraints: Extra linear rows ``G dq <= h`` at each configuration (obstacle avoidance
             builds them), or None.
+        obstacles: :class:`~sclerp_qp.obstacles.Sphere`, ``Box``, ``Capsule`` primitives (base
+            frame, metres) and names of static geoms of the robot's model (``"scene"`` for all of
+            them); ``qp`` keeps every robot geom ``clearance`` from each (and non-adjacent links
+            from each other), and the result reports the clearance of every method's path.
+        clearance: The distance (m) to keep from the obstacles, >= 0.
     """
 
     position_tolerance: float = 1e-4
@@ -82,6 +88,8 @@ class PlanOptions:
     seed: int = 0
     weights: QpWeights = field(default_factory=QpWeights)
     constraints: InequalityRows | None = None
+    obstacles: tuple = ()
+    clearance: float = 0.01
 
     def validated(self) -> PlanOptions:
         """Return self after checking every field; raise naming the first bad one."""
@@ -93,6 +101,9 @@ class PlanOptions:
             raise InvalidInputError(f"max_iterations must be >= 1, got {self.max_iterations}")
         check_solver(self.solver)
         get_schedule(self.schedule)
+        if not (np.isfinite(self.clearance) and self.clearance >= 0.0):
+            raise InvalidInputError(f"clearance must be >= 0 (m), got {self.clearance!r}")
+        check_obstacles(self.obstacles)
         return self
 
 
@@ -169,9 +180,13 @@ def _plan(
     robot: Kinematic, q0: NDArray, T_goal: NDArray, method: str, opts: PlanOptions
 ) -> PlanResult:
     t0 = time.perf_counter()
+    avoid = None
+    if opts.obstacles:
+        avoid = ObstacleAvoidance(robot, check_obstacles(opts.obstacles), opts.clearance)
+        opts = replace(opts, constraints=stack_rows(opts.constraints, avoid))
     run = _plan_pinv if method == "pinv" else _plan_qp
     outcome = run(robot, q0, T_goal, opts)
-    return _result(robot, outcome, T_goal, method, opts, time.perf_counter() - t0)
+    return _result(robot, outcome, T_goal, method, opts, time.perf_counter() - t0, avoid)
 
 
 # --- input ------------------------------------------------------------------------------------
@@ -323,7 +338,7 @@ def _track(
     return _Track(rows, tau, iterations)
 
 
-_ESCAPES = 12
+_ESCAPES = 6
 
 
 @dataclass(frozen=True)
@@ -366,12 +381,12 @@ def _reach(
         T, J_s = robot.kinematics(q)
         e = pose_error(T, T_target)
         ep, ew = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
-        error = ep + 0.1 * ew
+        error, previous = ep + 0.1 * ew, error
         if k == 0:
             error_before = error
         if ep <= tol[0] and ew <= tol[1]:
             return _Row(q, True, k, error_before, error)
-        if k == max_solves:
+        if k == max_solves or error > 0.5 * previous:  # the box binds: more solves won't help
             break
         J = point_jacobian(T, J_s)
         dq_ref = None
@@ -472,7 +487,7 @@ def _plan_qp(robot: Kinematic, q0: NDArray, T_goal: NDArray, opts: PlanOptions) 
     return _Outcome(rows, iterations, "joint_space", note + "; finished with a joint-space move")
 
 
-_BLEND_WEIGHTS = (0.01, 0.1, 1.0)
+_BLEND_WEIGHTS = (0.001, 0.01, 0.1, 1.0)
 
 
 def _blend(
@@ -544,6 +559,7 @@ def _result(
     method: str,
     opts: PlanOptions,
     seconds: float,
+    avoid: ObstacleAvoidance | None = None,
 ) -> PlanResult:
     q = np.array(out.rows)
     T_start = robot.kinematics(q[0])[0]
@@ -569,6 +585,11 @@ def _result(
         note = (
             f"a joint moves {m.max_joint_step:.3g} between two rows (max_step {opts.max_step})"
         ) + (f"; {note}" if note else "")
+    clear = None if avoid is None else avoid.path_clearance(q)
+    reached = m.reached(opts.position_tolerance, opts.orientation_tolerance)
+    blocked = None if clear is None else blocked_message(clear, opts.clearance, reached)
+    if blocked is not None:
+        status, note = Status.BLOCKED, blocked + (f"; {note}" if note else "")
     success = status is Status.REACHED and m.max_joint_step <= opts.max_step + 1e-12
     return PlanResult(
         q=q,
@@ -589,6 +610,8 @@ def _result(
         seconds=seconds,
         repair=out.repair,
         message=note or str(status),
+        min_clearance=None if clear is None else clear.minimum.distance,
+        closest_pair=None if clear is None else clear.minimum[1:],
     )
 
 
