@@ -327,6 +327,13 @@ def _bench_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_obstacles(args: argparse.Namespace) -> int:
+    from .bench import obstacles
+
+    obstacles.run(out_dir=args.out, cases=args.cases, quick=args.quick)
+    return 0
+
+
 def _add_output_options(p: argparse.ArgumentParser, default: str) -> None:
     p.add_argument(
         "--out", default=default, metavar="DIR", help=f"output folder (default: {default})"
@@ -427,6 +434,13 @@ def build_parser() -> argparse.ArgumentParser:
     b_plan.add_argument("--cases", type=int, default=100, help="cases per arm and set")
     b_plan.add_argument("--quick", action="store_true", help="a few cases, for a smoke test")
     b_plan.set_defaults(func=_bench_plan)
+    b_obst = bench_sub.add_parser(
+        "obstacles", help="random local moves with a ball in the way: pinv, qp, qp avoiding"
+    )
+    b_obst.add_argument("--out", default="results", help="output folder (default: results)")
+    b_obst.add_argument("--cases", type=int, default=20, help="random cases per arm")
+    b_obst.add_argument("--quick", action="store_true", help="a few cases, for a smoke test")
+    b_obst.set_defaults(func=_bench_obstacles)
     scenes = sub.add_parser("scenes", help="regenerate the MJCF files in scenes/ from code")
     scenes.add_argument(
         "--check", action="store_true", help="only compare; exit 1 if a committed file differs"

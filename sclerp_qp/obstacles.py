@@ -1,4 +1,4 @@
-"""Obstacles: primitives in the base frame, the clearance rows of the QP, and path clearance.
+r"""Obstacles: primitives in the base frame, the clearance rows of the QP, and path clearance.
 
 A robot geom ``a`` and an obstacle geom ``b`` at signed distance ``d`` (MuJoCo's
 ``mj_geomDistance``, negative when they overlap) with witness points ``p_a``, ``p_b`` and unit
@@ -9,13 +9,14 @@ order, with a gain ``0 < k <= 1`` that lets the gap close only gradually, is the
 
 .. math::
 
-    n^T (J_a - J_b)\\, dq \\le k (d - c),
+    n^T (J_a - J_b)\, dq \le k (d - c),
 
-mink's ``CollisionAvoidanceLimit`` for the displacement ``dq`` of one QP (no ``dt``). Rows are
-built only for pairs closer than ``margin``; a bounding-sphere test skips the rest before the
-distance query. Self-collision rows are added for pairs of robot geoms on bodies that are neither
-the same nor parent and child, and that do not already touch at the home configuration (links
-meeting at a joint).
+mink's ``CollisionAvoidanceLimit`` for the displacement ``dq`` of one QP (no ``dt``). A pair that
+already overlaps (``d < 0``) gets ``n^T (J_a - J_b) dq <= 0`` instead: it may not sink deeper, and
+``dq = 0`` keeps the QP feasible. Rows are built only for pairs closer than ``margin``; a
+bounding-sphere test skips the rest before the distance query. Self-collision rows are added for
+pairs of robot geoms on bodies that are neither the same nor parent and child, and that do not
+already touch at the home configuration (links meeting at a joint).
 
 Frames: every obstacle is given in the world (base) frame in metres, like ``T_world_ee``.
 """
@@ -479,7 +480,8 @@ class ObstacleAvoidance:
             mujoco.mj_jac(m, d, jac_a, None, fromto[:3], m.geom_bodyid[a])
             mujoco.mj_jac(m, d, jac_b, None, fromto[3:], m.geom_bodyid[b])
             G.append(n @ (jac_a[:, self._dof] - jac_b[:, self._dof]))
-            h.append(self.gain * (dist - self.clearance))
+            # Overlapping pairs may not sink deeper (dq = 0 stays feasible); others keep clear.
+            h.append(self.gain * (dist - self.clearance) if dist >= 0.0 else 0.0)
         if not G:
             return None
         return np.array(G), np.array(h)

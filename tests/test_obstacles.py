@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import mujoco
@@ -275,3 +276,21 @@ def test_start_inside_an_obstacle_is_blocked_not_an_exception(arm):
     res = sq.plan(arm, q0, arm.fk(Q_GOAL), obstacles=[inside], repair=False)
     assert res.status is sq.Status.BLOCKED and not res.success
     assert res.min_clearance < 0.0 and "from row 0" in res.message
+
+
+# --- the benchmark -------------------------------------------------------------------------------
+
+
+def test_bench_quick_writes_its_table(tmp_path):
+    from sclerp_qp.bench import obstacles as bench
+
+    bench.run(out_dir=tmp_path, quick=True)
+    text = (tmp_path / "bench_obstacles.md").read_text()
+    assert "| baxter | midpoint | qp, avoiding |" in text
+    record = json.loads((tmp_path / "bench_obstacles.json").read_text())
+    lines = {(s["arm"], s["set"], s["column"]): s for s in record["summary"]}
+    for (arm, ball_set, column), s in lines.items():
+        if column == "qp, avoiding":
+            assert s["colliding"] == 0 and s["clearance_mm_min"] >= 9.9, (arm, ball_set)
+        else:  # every ball sits on the unobstructed path
+            assert s["colliding"] == s["cases"] and s["clearance_mm_min"] < 0.0, (arm, column)
