@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 
 import sclerp_qp
-from sclerp_qp import output, robots
+from sclerp_qp import output, plots, robots
 from sclerp_qp.door import seed_task
 
 
@@ -33,7 +33,8 @@ def main(out_dir: str = "results/examples/compare_pinv_qp") -> dict:
         )
     out = output.prepare_out_dir(out_dir)
     summaries = output.write_paths(out, arm.names, task.move_names, results)
-    output.write_figures(out, arm, task.move_names, results, "seed door task")
+    fig = plots.comparison_figure(arm, results, task.move_names, "seed door task: pinv against qp")
+    plots.save(fig, out / "comparison.png")
     output.write_summary(out, summaries, task=task.name)
     return results
 
