@@ -100,3 +100,10 @@ def test_door_renders_with_egl_in_a_subprocess(tmp_path):
         assert image.shape == (render.HEIGHT, render.WIDTH, 3) and image.std() > 5.0
     gif = Image.open(out / "qp" / "motion.gif")
     assert gif.n_frames == render.GIF_FRAMES
+
+
+def test_view_without_a_display_says_why(scene, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(render.RenderUnavailable, match="needs a display"):
+        render.view(scene.model, scene.qpos(np.zeros(7), 0.0, 0.0)[None])
