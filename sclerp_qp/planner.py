@@ -487,7 +487,8 @@ def _plan_qp(robot: Kinematic, q0: NDArray, T_goal: NDArray, opts: PlanOptions) 
     return _Outcome(rows, iterations, "joint_space", note + "; finished with a joint-space move")
 
 
-_BLEND_WEIGHTS = (0.001, 0.01, 0.1, 1.0)
+_BLEND_WEIGHTS = (0.001, 0.01, 0.1, 1.0, 10.0)
+_SETTLE = 50
 
 
 def _blend(
@@ -502,8 +503,9 @@ def _blend(
     """Follow the screw as a soft task beside a posture task on the joint line to ``q_goal``.
 
     Row k targets ``T(tau_k)`` and the posture ``q0 + tau_k (q_goal - q0)`` with cost ``weight``;
-    both references reach their goals together, so the rows cannot stall. A final phase without
-    posture converges on ``T_goal``. Larger weights stay closer to the joint line (and farther
+    both references reach their goals together, so the rows cannot stall. Up to ``_SETTLE`` rows
+    at ``T_goal`` and ``q_goal`` follow, then a final phase without posture converges on
+    ``T_goal``. Larger weights stay closer to the joint line (and farther
     from the screw).
     """
     step = _step_bounds(robot, opts)
@@ -517,12 +519,16 @@ def _blend(
     )
     weights = replace(opts.weights, posture=weight)
     q, rows, iterations = q0.copy(), [q0.copy()], 0
-    for i in range(1, k + 1):
-        tau = i / k
+    for i in range(1, k + _SETTLE + 1):
+        tau = min(1.0, i / k)
         box = _RowBox(np.maximum(lower, q - step), np.minimum(upper, q + step))
         T, J_s = robot.kinematics(q)
-        dq_ref = np.clip(q0 + tau * (q_goal - q0) - q, box.lo - q, box.hi - q)
         e = pose_error(T, motion.at(tau))
+        if tau >= 1.0 and np.linalg.norm(e[:3]) < 1e-3 and np.linalg.norm(e[3:]) < 1e-2:
+            break
+        dq_ref = q0 + tau * (q_goal - q0) - q
+        if i <= k:  # on the way a row's pull is at most its box; settling, a spring on the lag
+            dq_ref = np.clip(dq_ref, box.lo - q, box.hi - q)
         J = point_jacobian(T, J_s)
         G, h = _inequalities(opts, q)
         dq = qp_step(J, e, box.lo - q, box.hi - q, weights, dq_ref, solver=opts.solver, G=G, h=h)
