@@ -438,7 +438,7 @@ def build_parser() -> argparse.ArgumentParser:
         "obstacles", help="random local moves with a ball in the way: pinv, qp, qp avoiding"
     )
     b_obst.add_argument("--out", default="results", help="output folder (default: results)")
-    b_obst.add_argument("--cases", type=int, default=20, help="random cases per arm")
+    b_obst.add_argument("--cases", type=int, default=40, help="random cases per arm")
     b_obst.add_argument("--quick", action="store_true", help="a few cases, for a smoke test")
     b_obst.set_defaults(func=_bench_obstacles)
     scenes = sub.add_parser("scenes", help="regenerate the MJCF files in scenes/ from code")

@@ -3,8 +3,8 @@
 The move: from :data:`Q_START` (elbow bent) the shoulder turns the hand by 0.6 rad about the
 vertical, to the pose ``T_goal = FK(Q_GOAL)``. Followed without obstacles (``pinv``, or ``qp``
 without obstacles) the forearm sweeps through :data:`BALL`, placed where the forearm is halfway
-along that path; with ``obstacles=("ball",)`` the ``qp`` method lifts the elbow over the ball (the
-arm's redundancy) and keeps the hand on the screw. The start and goal configurations both leave
+along that path; with ``obstacles=("ball",)`` the ``qp`` method swings the elbow down and aside
+(the arm's redundancy) and keeps the hand on the screw. The start and goal configurations both leave
 the ball more than 5 cm clear.
 
 World frame = Baxter's base frame, metres. Run ``python -m sclerp_qp.obstacle_scene`` to rewrite

@@ -46,7 +46,12 @@ SCENE = "scene"
 CLEARANCE_TOLERANCE = 1e-4
 """A row closer to an obstacle than ``clearance - CLEARANCE_TOLERANCE`` (m) collides."""
 
-BLOCKING_DISTANCE = 2e-3
+SAFETY_MARGIN = 2e-3
+"""The rows keep this much (m) beyond the clearance: a row moves each joint by up to
+``max_step``, and the linearised distance misses second-order terms of that size (a link turning
+towards an obstacle while it slides along it)."""
+
+BLOCKING_DISTANCE = SAFETY_MARGIN + 3e-3
 """A path that stops short of the goal within ``clearance + BLOCKING_DISTANCE`` (m) of an
 obstacle is blocked by it."""
 
@@ -340,7 +345,8 @@ class ObstacleAvoidance:
     Attributes:
         model: The planning model (robot, scene and primitive obstacles).
         clearance: The distance (m) every robot geom keeps from every obstacle.
-        gain: The fraction of the gap ``d - clearance`` one QP step may close, in (0, 1].
+        gain: The fraction of the gap ``d - clearance - safety`` one QP step may close.
+        safety: The rows' extra distance beyond ``clearance`` (m), :data:`SAFETY_MARGIN`.
         margin: Pairs farther apart than this (m) give no row.
         obstacle_names: The obstacle geoms, in order.
         robot_geoms: The robot's collision geoms.
@@ -352,6 +358,7 @@ class ObstacleAvoidance:
         obstacles: Sequence[Obstacle | str],
         clearance: float = 0.01,
         gain: float = 0.5,
+        safety: float = SAFETY_MARGIN,
         margin: float = 0.1,
         self_collision: bool = True,
     ) -> None:
@@ -363,6 +370,7 @@ class ObstacleAvoidance:
                 ``"door_leaf"``), or :data:`SCENE` for all of them.
             clearance: The distance to keep (m), >= 0.
             gain: Gap fraction per step, in (0, 1].
+            safety: Extra distance the rows keep (m), >= 0.
             margin: Distance (m) beyond which a pair is ignored; more than ``clearance``.
             self_collision: Also keep non-adjacent robot links ``clearance`` apart.
 
@@ -379,8 +387,12 @@ class ObstacleAvoidance:
             raise InvalidInputError(f"clearance must be >= 0 (m), got {clearance!r}")
         if not (0.0 < gain <= 1.0):
             raise InvalidInputError(f"gain must be in (0, 1], got {gain!r}")
-        if not (math.isfinite(margin) and margin > clearance):
-            raise InvalidInputError(f"margin must exceed clearance {clearance}, got {margin!r}")
+        if not (math.isfinite(safety) and safety >= 0.0):
+            raise InvalidInputError(f"safety must be >= 0 (m), got {safety!r}")
+        if not (math.isfinite(margin) and margin > clearance + safety):
+            raise InvalidInputError(
+                f"margin must exceed clearance + safety = {clearance + safety}, got {margin!r}"
+            )
         entries = check_obstacles(obstacles)
         spec = robot.spec
         primitives = [e for e in entries if not isinstance(e, str)]
@@ -388,6 +400,7 @@ class ObstacleAvoidance:
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         self.clearance = float(clearance)
+        self.safety = float(safety)
         self.gain = float(gain)
         self.margin = float(margin)
         self._qpos = np.array(
@@ -481,7 +494,8 @@ class ObstacleAvoidance:
             mujoco.mj_jac(m, d, jac_b, None, fromto[3:], m.geom_bodyid[b])
             G.append(n @ (jac_a[:, self._dof] - jac_b[:, self._dof]))
             # Overlapping pairs may not sink deeper (dq = 0 stays feasible); others keep clear.
-            h.append(self.gain * (dist - self.clearance) if dist >= 0.0 else 0.0)
+            keep = self.clearance + self.safety
+            h.append(self.gain * (dist - keep) if dist >= 0.0 else 0.0)
         if not G:
             return None
         return np.array(G), np.array(h)

@@ -21,6 +21,7 @@ from sclerp_qp.obstacle_scene import (
 )
 from sclerp_qp.obstacles import (
     CLEARANCE_TOLERANCE,
+    SAFETY_MARGIN,
     ObstacleAvoidance,
     add_obstacles,
     stack_rows,
@@ -199,7 +200,7 @@ def test_rows_predict_the_distance_change(arm):
     d0 = near(q)
     active = d0 < 0.3
     assert active.sum() == len(G)
-    assert np.allclose(h, avoid.gain * (d0[active] - avoid.clearance))
+    assert np.allclose(h, avoid.gain * (d0[active] - avoid.clearance - avoid.safety))
     for _ in range(3):
         dq = rng.normal(size=arm.n)
         change = (near(q + eps * dq) - near(q - eps * dq))[active] / (2 * eps)
@@ -247,7 +248,7 @@ def test_avoiding_path_keeps_the_clearance_and_reaches(scene_robot, plans):
     assert res.success and res.status is sq.Status.REACHED, res.message
     clearance = _ball_clearance(scene_robot, res.q)
     assert clearance.min() >= CLEARANCE - CLEARANCE_TOLERANCE
-    assert clearance.min() < CLEARANCE + 1e-3  # the constraint was active: it had to avoid
+    assert clearance.min() < CLEARANCE + SAFETY_MARGIN + 1e-3  # it had to go around
     assert res.min_clearance == pytest.approx(clearance.min(), abs=1e-12)
     assert res.closest_pair == ("w0_geom", "ball")  # the forearm, as in the unobstructed path
     assert res.max_deviation_position <= 2e-4  # the elbow went around, the hand stayed on the screw
