@@ -295,3 +295,17 @@ def test_bench_quick_writes_its_table(tmp_path):
             assert s["colliding"] == 0 and s["clearance_mm_min"] >= 9.9, (arm, ball_set)
         else:  # every ball sits on the unobstructed path
             assert s["colliding"] == s["cases"] and s["clearance_mm_min"] < 0.0, (arm, column)
+
+
+def test_door_leaf_of_the_door_scene_is_an_obstacle():
+    """A scene geom on a body with its own joint (the leaf on door_hinge) is a static obstacle."""
+    from sclerp_qp.door import seed_task
+    from sclerp_qp.scenes import scene_path
+
+    robot = sq.Robot.from_mjcf(scene_path("baxter_door.xml"), "ee")
+    avoid = ObstacleAvoidance(robot, ["scene"])
+    assert set(avoid.obstacle_names) == {"floor", "door_leaf", "knob_shaft", "knob_grip"}
+    task = seed_task()
+    res = sq.plan(robot, task.q_start, task.goals[0], obstacles=("door_leaf",), clearance=0.005)
+    assert res.success and res.closest_pair == ("w2_geom", "door_leaf")
+    assert res.min_clearance >= 0.005 - CLEARANCE_TOLERANCE
