@@ -309,3 +309,13 @@ def test_door_leaf_of_the_door_scene_is_an_obstacle():
     res = sq.plan(robot, task.q_start, task.goals[0], obstacles=("door_leaf",), clearance=0.005)
     assert res.success and res.closest_pair == ("w2_geom", "door_leaf")
     assert res.min_clearance >= 0.005 - CLEARANCE_TOLERANCE
+
+
+def test_example_writes_its_figures(tmp_path):
+    import runpy
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "examples" / "obstacle_avoidance.py"
+    plans = runpy.run_path(str(path), run_name="example")["main"](str(tmp_path))
+    assert plans["qp, avoiding"].success and plans["qp, no ball"].min_clearance is None
+    assert (tmp_path / "paths.png").is_file() and (tmp_path / "clearance.png").is_file()
