@@ -11,12 +11,16 @@ come easily, so that rows stay on the screw. When the limits block the screw, th
 
 1. ``null_space``: find goal configurations inside the limits (multi-start IK) and track the screw
    again from ``q_start`` with a posture term that steers the redundancy toward one of them;
-2. ``replan``: follow a fresh screw from where the arm is stuck to the goal;
+2. ``blend``: follow the screw as a soft task beside a posture task on the joint-space line to a
+   goal configuration, with weights from light to stiff until one reaches the goal;
 3. ``joint_space``: move in a straight joint-space line to the nearest goal configuration (always
    inside the limits, as the box is convex); the screw path is abandoned and the deviation shows it.
+   With extra constraints (obstacles) this last resort is not taken, and goal configurations that
+   violate them are not steered toward.
 
-When no configuration inside the limits reaches the goal, the status is ``unreachable`` and the
-path ends at the closest pose the tracker found.
+When no configuration inside the limits reaches the goal, the status is ``unreachable``: the path
+follows the screw as far as it can, then moves in joint space to the closest configuration the
+multi-start IK found (not with obstacles), and the message says whether only the limits forbid it.
 """
 
 from __future__ import annotations
@@ -466,9 +470,14 @@ def _plan_qp(robot: Kinematic, q0: NDArray, T_goal: NDArray, opts: PlanOptions) 
         opts.solver,
     )
     step = _step_bounds(robot, opts)
+    guarded = opts.constraints is not None  # a joint-space move would ignore the obstacles
     if not solutions:
-        rows = first.rows + _joint_line(q_stuck, closest.q, step)[1:]
-        return _Outcome(rows, iterations, "joint_space", note, closest=closest)
+        rows = first.rows if guarded else first.rows + _joint_line(q_stuck, closest.q, step)[1:]
+        return _Outcome(rows, iterations, "none" if guarded else "joint_space", note, closest)
+    solutions = [s for s in solutions if _admissible(opts, s.q)]
+    if not solutions:
+        note += "; every goal configuration found violates the extra constraints (obstacles)"
+        return _Outcome(first.rows, iterations, note=note)
 
     solutions.sort(key=lambda s: float(np.abs(s.q - q0).max()))
     attempt = _track(robot, q0, T_start, T_goal, opts, q_goal=solutions[0].q)
@@ -482,9 +491,17 @@ def _plan_qp(robot: Kinematic, q0: NDArray, T_goal: NDArray, opts: PlanOptions) 
             if blend.done:
                 return _Outcome(blend.rows, iterations, "blend")
 
+    if guarded:
+        return _Outcome(first.rows, iterations, note=note + "; no repair keeps the constraints")
     nearest = min(solutions, key=lambda s: float(np.abs(s.q - q_stuck).max()))
     rows = first.rows + _joint_line(q_stuck, nearest.q, step)[1:]
     return _Outcome(rows, iterations, "joint_space", note + "; finished with a joint-space move")
+
+
+def _admissible(opts: PlanOptions, q: NDArray) -> bool:
+    """True if ``q`` satisfies the extra rows with ``dq = 0`` (e.g. keeps its clearance)."""
+    _, h = _inequalities(opts, q)
+    return h is None or bool(np.all(h >= 0.0))
 
 
 _BLEND_WEIGHTS = (0.001, 0.01, 0.1, 1.0, 10.0)

@@ -269,6 +269,8 @@ def test_obstacle_covering_the_goal_is_blocked(arm):
     assert res.status is sq.Status.BLOCKED and not res.success
     assert "obstacle 'cover'" in res.message and "row" in res.message
     assert res.closest_pair[1] == "cover"
+    assert res.repair != "joint_space"  # the last resort would ignore the obstacle
+    assert res.min_clearance >= 0.01 - 1e-4  # every row kept its clearance; it stopped short
 
 
 def test_start_inside_an_obstacle_is_blocked_not_an_exception(arm):
