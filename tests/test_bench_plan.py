@@ -58,8 +58,9 @@ def test_stock_mink_loop_runs_in_a_scene_and_leaves_its_other_joints_at_qpos0() 
     np.testing.assert_array_equal(path.qpos[others], scene.model.qpos0[others])
 
 
-def test_quick_run_writes_both_files_with_every_column(tmp_path) -> None:
-    table = bench.run(out_dir=tmp_path, cases=1, quick=True)
+def test_quick_run_writes_both_files_with_every_column(tmp_path, monkeypatch) -> None:
+    monkeypatch.setattr(bench, "OSQP_CASES", 1)
+    table = bench.run(out_dir=tmp_path, cases=2, quick=True)
     header = table.splitlines()[0]
     for column in bench.TABLE_COLUMNS:
         assert f" {column} " in header
@@ -67,12 +68,17 @@ def test_quick_run_writes_both_files_with_every_column(tmp_path) -> None:
         for case_set in bench.SETS:
             for column in bench.COLUMNS:
                 assert f"| {arm} | {case_set} | {column} |" in table
+            assert f"| {arm} | {case_set} | {bench.SAME_CASES} | 1/1 " in table
+            assert f"| {arm} | {case_set} | qp (osqp) | 1/1 " in table
     assert table in (tmp_path / "benchmark.md").read_text()
     record = json.loads((tmp_path / "benchmark.json").read_text())
-    assert record["cases_per_arm_and_set"] == 1
-    assert len(record["summary"]) == len(robots.BUNDLED) * len(bench.SETS) * len(bench.COLUMNS)
+    assert record["cases_per_arm_and_set"] == 2
+    assert record["osqp_cases_per_arm_and_set"] == 1
+    lines = len(robots.BUNDLED) * len(bench.SETS) * (len(bench.COLUMNS) + 1)
+    assert len(record["summary"]) == lines
+    assert all(not f["success"] for f in record["failures"])
     assert {"numpy", "mujoco", "mink"} <= set(record["machine"]["versions"])
-    assert record["command"] == f"sclerp-qp bench plan --out {tmp_path} --cases 1 --quick"
+    assert record["command"] == f"sclerp-qp bench plan --out {tmp_path} --cases 2 --quick"
     for s in record["summary"]:
         if s["column"].startswith("qp"):
             assert s["outside_limits"] == 0 and s["false_claims"] == 0

@@ -79,7 +79,11 @@ LIMIT_TOLERANCE = 1e-9
 
 OSQP_CASES = 25
 """qp (osqp) runs on the first this many cases of each arm and set only: an OSQP solve costs
-about 1 ms (against ~30 us for daqp), which puts a full run well beyond half an hour."""
+about 1 ms (against ~30 us for daqp), which puts a full run well beyond half an hour. The table
+then adds qp (daqp) on the same cases (:data:`SAME_CASES`), so that the two solvers compare."""
+
+SAME_CASES = "qp (daqp), osqp's cases"
+"""The label of qp (daqp) restricted to the cases qp (osqp) ran."""
 
 QUICK_CASES = 5
 """Cases per arm and set with ``quick=True`` (at most)."""
@@ -155,6 +159,7 @@ class ColumnSummary:
         success: Cases that succeed (by FK).
         false_claims: Cases where ``res.success`` is True but the FK check fails.
         outside_limits: Cases with a row outside the limits.
+        max_limit_violation: The largest excursion of a row outside the limits (rad or m).
         deviation_mm_median: Median of the cases' position deviation (mm).
         deviation_mm_p90: 90th percentile of the position deviation (mm).
         deviation_rad_median: Median of the cases' orientation deviation (rad).
@@ -171,6 +176,7 @@ class ColumnSummary:
     success: int
     false_claims: int
     outside_limits: int
+    max_limit_violation: float
     deviation_mm_median: float
     deviation_mm_p90: float
     deviation_rad_median: float
@@ -281,6 +287,7 @@ def summarize(
         success=sum(r.success for r in results),
         false_claims=sum(r.false_claim for r in results),
         outside_limits=sum(r.outside_limits for r in results),
+        max_limit_violation=max(r.max_limit_violation for r in results),
         deviation_mm_median=float(np.median(dev_p)),
         deviation_mm_p90=float(np.percentile(dev_p, 90)),
         deviation_rad_median=float(np.median(dev_r)),
@@ -348,9 +355,13 @@ def run(out_dir: str | Path = "results", cases: int = 100, quick: bool = False) 
                         _progress(f"{arm} {case_set}: {done}/{count} cases", t0)
                 baseline = [r.seconds for r in results[BASELINE]]
                 summaries += [summarize(arm, case_set, c, results[c], baseline) for c in COLUMNS]
+                if osqp_count < count:
+                    daqp = results["qp (daqp)"][:osqp_count]
+                    summaries.append(summarize(arm, case_set, SAME_CASES, daqp, baseline))
     table = markdown_table(summaries)
     header = _header(command, count, osqp_count, time.perf_counter() - t0)
-    text = "\n".join([*header, "", table, "", *target_lines(summaries), ""])
+    notes = _excursions(summaries)
+    text = "\n".join([*header, "", table, "", notes, "", *target_lines(summaries), ""])
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "benchmark.md").write_text(text)
@@ -369,12 +380,17 @@ def run(out_dir: str | Path = "results", cases: int = 100, quick: bool = False) 
             "limit_tolerance": LIMIT_TOLERANCE,
         },
         "summary": [asdict(s) for s in summaries],
-        "failures": [
-            {"arm": f.arm, "set": f.set, "case": f.case, "column": f.column, **asdict(f.result)}
-            for f in failures
-        ],
+        "failures": _FAILURES,
     }
-    (out / "benchmark.json").write_text(json.dumps(record, indent=1) + "\n")
+    rows = ",\n  ".join(
+        json.dumps(
+            {"arm": f.arm, "set": f.set, "case": f.case, "column": f.column}
+            | _rounded(asdict(f.result))
+        )
+        for f in failures
+    )
+    text_json = json.dumps(record, indent=1).replace(json.dumps(_FAILURES), f"[\n  {rows}\n ]")
+    (out / "benchmark.json").write_text(text_json + "\n")
     print(text)
     return table
 
@@ -394,6 +410,14 @@ def _c_stdout_silenced() -> Iterator[None]:
         os.dup2(saved, 1)
         os.close(saved)
         os.close(devnull)
+
+
+_FAILURES = "<one line per failed case>"
+
+
+def _rounded(fields: dict) -> dict:
+    """Floats to 4 significant digits: the JSON's failure list stays small and readable."""
+    return {k: float(f"{v:.4g}") if isinstance(v, float) else v for k, v in fields.items()}
 
 
 def _progress(message: str, t0: float) -> None:
@@ -446,6 +470,20 @@ def markdown_table(summaries: Sequence[ColumnSummary]) -> str:
     return "\n".join(lines)
 
 
+def _excursions(summaries: Sequence[ColumnSummary]) -> str:
+    """A sentence: each planner's largest excursion outside the limits over every case."""
+    worst: dict[str, float] = {}
+    for s in summaries:
+        if s.column in COLUMNS:
+            worst[s.column] = max(worst.get(s.column, 0.0), s.max_limit_violation)
+    parts = ", ".join(f"{c} {v:.3g}" for c, v in worst.items())
+    return (
+        f"Largest excursion of a row outside the limits over all cases (rad or m): {parts}. "
+        "mink's ConfigurationLimit is a QP constraint, met to the solver's tolerance only "
+        "(and mink's own check_limits tolerates 1e-6)."
+    )
+
+
 def target_lines(summaries: Sequence[ColumnSummary]) -> list[str]:
     """The issue's targets for the ``qp`` columns, met or missed, with the numbers."""
     lines = [
@@ -460,7 +498,7 @@ def target_lines(summaries: Sequence[ColumnSummary]) -> list[str]:
         return f"{'met' if ok else 'MISSED'} ({text})"
 
     for s in summaries:
-        if not s.column.startswith("qp"):
+        if s.column not in ("qp (daqp)", "qp (osqp)"):
             continue
         if s.set == "local":
             dev_ok = s.deviation_mm_median <= 0.5 and s.deviation_mm_p90 <= 2.0
