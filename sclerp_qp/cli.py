@@ -22,7 +22,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import __version__
-from .errors import InvalidInputError, InvalidQuaternionError, InvalidRobotError, SclerpQPError
+from .errors import (
+    InvalidInputError,
+    InvalidQuaternionError,
+    InvalidRobotError,
+    SclerpQPError,
+    UnknownChoiceError,
+)
 
 QUATERNION_TOLERANCE = 1e-3
 """A goal quaternion whose norm is within this of 1 is normalised; any other is refused."""
@@ -136,6 +142,41 @@ def parse_goal(text: str, index: int = 1) -> NDArray[np.float64]:
     return T
 
 
+_OBSTACLE_FORMS = {
+    "sphere": ("x,y,z,r", 4),
+    "box": ("x,y,z,hx,hy,hz", 6),
+    "capsule": ("x0,y0,z0,x1,y1,z1,r", 7),
+}
+
+
+def parse_obstacle(text: str, index: int = 1):
+    """An obstacle ``sphere:x,y,z,r``, ``box:x,y,z,hx,hy,hz`` or ``capsule:x0,..,z1,r`` (m).
+
+    Raises:
+        UnknownChoiceError: For a kind other than sphere, box, capsule.
+        InvalidInputError: For the wrong count of numbers.
+        InvalidObstacleError: For a non-positive size.
+    """
+    from .obstacles import Box, Capsule, Sphere
+
+    kind, _, numbers = text.partition(":")
+    kind = kind.strip().lower()
+    if kind not in _OBSTACLE_FORMS:
+        raise UnknownChoiceError(f"--obstacle {index} kind", kind, _OBSTACLE_FORMS)
+    form, count = _OBSTACLE_FORMS[kind]
+    v = _numbers(numbers, f"--obstacle {index}")
+    if v.shape != (count,):
+        raise InvalidInputError(
+            f"--obstacle {index} must be {kind}:{form} ({count} numbers), got {len(v)}: {text!r}"
+        )
+    name = f"obstacle{index}"
+    if kind == "sphere":
+        return Sphere(v[:3], v[3], name=name)
+    if kind == "box":
+        return Box(v[:3], v[3:], name=name)
+    return Capsule(v[:3], v[3:6], v[6], name=name)
+
+
 def parse_start(text: str, n: int) -> NDArray[np.float64]:
     """The start configuration ``q1,q2,...`` (rad or m) of an ``n``-joint robot."""
     q = _numbers(text, "--start")
@@ -158,7 +199,6 @@ def load_robot(spec: str, ee_site: str | None = None):
         InvalidRobotError: A missing or unreadable file, unknown or missing keys, a bad model.
     """
     from . import robots
-    from .errors import UnknownChoiceError
     from .robot import Robot
 
     path = Path(spec)
@@ -258,12 +298,17 @@ def _plan(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot, args.ee)
     q_start = parse_start(args.start, robot.n)
     goals = [parse_goal(g, i) for i, g in enumerate(args.goal, start=1)]
+    obstacles = [parse_obstacle(o, i) for i, o in enumerate(args.obstacle or [], start=1)]
+    if args.scene_obstacles:
+        obstacles.append("scene")
+    options = {"obstacles": tuple(obstacles), "clearance": args.clearance} if obstacles else {}
     moves = tuple(f"goal{i}" for i in range(1, len(goals) + 1))
     out = prepare_out_dir(args.out, args.force)
     results = {}
     for method in _methods(args.method):
         with stage(f"planning {len(goals)} goal(s) with {method}"):
-            results[method] = tuple(plan_sequence(robot, q_start, goals, method=method))
+            plans = plan_sequence(robot, q_start, goals, method=method, **options)
+            results[method] = tuple(plans)
     with stage("writing CSVs and figures"):
         summaries = write_paths(out, robot.names, moves, results)
         files = [out / s.csv for s in summaries]
@@ -419,6 +464,22 @@ def build_parser() -> argparse.ArgumentParser:
         help="a goal pose: position (m) and scalar-first unit quaternion; repeat for a sequence. "
         f"A quaternion of norm 1 within {QUATERNION_TOLERANCE:g} is normalised, any other is "
         "refused. Write --goal=-0.1,... when the first number is negative",
+    )
+    plan.add_argument(
+        "--obstacle",
+        action="append",
+        metavar="KIND:NUMBERS",
+        help="a static obstacle in the base frame (m): sphere:x,y,z,r, box:x,y,z,hx,hy,hz "
+        "(half sizes) or capsule:x0,y0,z0,x1,y1,z1,r; repeat for several. The qp method keeps "
+        "--clearance from each; every method's path is checked against them",
+    )
+    plan.add_argument(
+        "--scene-obstacles",
+        action="store_true",
+        help="also avoid the static geoms of the model file (e.g. a door leaf, a table)",
+    )
+    plan.add_argument(
+        "--clearance", type=float, default=0.01, metavar="M", help="clearance (m, default 0.01)"
     )
     _add_output_options(plan, "results/plan")
     plan.set_defaults(func=_plan)

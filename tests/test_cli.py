@@ -200,6 +200,22 @@ PLAN = ["plan", "--robot", "scara", "--start", "0,0,0.1,0"]
         ([*PLAN, "--goal", "0.5,0,0.3,2,0,0,0"], "has norm 2; give a unit quaternion"),
         ([*PLAN, "--goal", "0.5,0,0.3,0,0,0,0"], "has norm 0"),
         (
+            [*PLAN, "--goal", "0.5,0,0.3,1,0,0,0", "--obstacle", "cube:1,2,3"],
+            "unknown --obstacle 1 kind 'cube'; valid choices: box, capsule, sphere",
+        ),
+        (
+            [*PLAN, "--goal", "0.5,0,0.3,1,0,0,0", "--obstacle", "sphere:1,2,3"],
+            "--obstacle 1 must be sphere:x,y,z,r (4 numbers), got 3",
+        ),
+        (
+            [*PLAN, "--goal", "0.5,0,0.3,1,0,0,0", "--obstacle", "sphere:1,2,3,-0.1"],
+            "Sphere radius must be a positive finite number",
+        ),
+        (
+            [*PLAN, "--goal", "0.5,0,0.3,1,0,0,0", "--obstacle", "box:1,2,3,0.1,0,0.1"],
+            "half",
+        ),
+        (
             ["plan", "--robot", "nosuch", "--start", "0", "--goal", "0,0,0,1,0,0,0"],
             "unknown robot 'nosuch'; valid choices: baxter, panda, scara, ur5e; or give a robot",
         ),
@@ -290,3 +306,24 @@ def test_help_states_the_folder_and_quaternion_policies(capsys):
         cli.main(["plan", "--help"])
     text = " ".join(capsys.readouterr().out.split())
     assert "normalised, any other is refused" in text and ".toml" in text
+
+
+def test_plan_with_an_obstacle_keeps_clear(tmp_path, capsys):
+    from sclerp_qp.dualquat import quat_from_matrix
+    from sclerp_qp.obstacle_scene import BALL, Q_GOAL, Q_START
+    from sclerp_qp.obstacles import ObstacleAvoidance, Sphere
+
+    arm = cli.load_robot("baxter")
+    T = arm.fk(np.array(Q_GOAL))
+    goal = ",".join(f"{v:.12f}" for v in [*T[:3, 3], *quat_from_matrix(T[:3, :3])])
+    ball = f"sphere:{','.join(str(v) for v in BALL.center)},{BALL.radius}"
+    start = ",".join(str(v) for v in Q_START)
+    out = tmp_path / "out"
+    argv = ["plan", "--robot", "baxter", f"--start={start}", f"--goal={goal}", "--obstacle", ball]
+    assert cli.main([*argv, "--method", "qp", "--out", str(out)]) == 0
+    rows = read_csv(out / "qp" / "goal1.csv").q
+    clearance = ObstacleAvoidance(arm, [Sphere(BALL.center, BALL.radius)], 0.01).path_clearance(
+        rows
+    )
+    assert clearance.minimum.distance >= 0.01 - 1e-4
+    np.testing.assert_allclose(arm.fk(rows[-1])[:3, 3], T[:3, 3], atol=2e-4)
