@@ -600,19 +600,21 @@ def _result(
         status = Status.STUCK
     if m.violations:
         v = m.violations[0]
-        note = (
+        note = _joined(
             f"joint {v.joint!r} leaves its limits from row {v.row} "
-            f"(worst {v.value:.4g} at row {v.worst_row}, limit {v.bound:.4g})"
-        ) + (f"; {note}" if note else "")
+            f"(worst {v.value:.4g} at row {v.worst_row}, limit {v.bound:.4g})",
+            note,
+        )
     if m.max_joint_step > opts.max_step + 1e-12:
-        note = (
-            f"a joint moves {m.max_joint_step:.3g} between two rows (max_step {opts.max_step})"
-        ) + (f"; {note}" if note else "")
+        note = _joined(
+            f"a joint moves {m.max_joint_step:.3g} between two rows (max_step {opts.max_step})",
+            note,
+        )
     clear = None if avoid is None else avoid.path_clearance(q)
     reached = m.reached(opts.position_tolerance, opts.orientation_tolerance)
     blocked = None if clear is None else blocked_message(clear, opts.clearance, reached)
     if blocked is not None:
-        status, note = Status.BLOCKED, blocked + (f"; {note}" if note else "")
+        status, note = Status.BLOCKED, _joined(blocked, note)
     success = status is Status.REACHED and m.max_joint_step <= opts.max_step + 1e-12
     return PlanResult(
         q=q,
@@ -636,6 +638,11 @@ def _result(
         min_clearance=None if clear is None else clear.minimum.distance,
         closest_pair=None if clear is None else clear.minimum[1:],
     )
+
+
+def _joined(first: str, rest: str) -> str:
+    """``first; rest``, or ``first`` alone when there is no rest."""
+    return f"{first}; {rest}" if rest else first
 
 
 def _unreachable_note(
