@@ -314,6 +314,9 @@ def _track(
     dtau, escapes = dtau_max, 0
     q, tau, iterations = q0.copy(), 0.0, 0
     rows = [q.copy()]
+    if q_goal is not None:
+        rows += _self_motion(robot, q0, T_start, q_goal, lower, upper, step, opts)
+        q = rows[-1].copy()
     while tau < 1.0 and iterations < opts.max_iterations:
         tau_next = min(1.0, tau + dtau)
         box = _RowBox(np.maximum(lower, q - step), np.minimum(upper, q + step))
@@ -406,6 +409,44 @@ def _reach(
             return _Row(q, False, k + 1, error_before, error)
         q = np.clip(q + dq, box.lo, box.hi)
     return _Row(q, False, max_solves, error_before, error)
+
+
+def _self_motion(
+    robot: Kinematic,
+    q0: NDArray,
+    T_hold: NDArray,
+    q_goal: NDArray,
+    lower: NDArray,
+    upper: NDArray,
+    step: NDArray,
+    opts: PlanOptions,
+    max_rows: int = 40,
+) -> list[NDArray]:
+    """Rows that hold ``T_hold`` while the redundancy moves toward ``q_goal`` (its null space).
+
+    A stretched arm has a self-motion (upper-arm and forearm rolls are coaxial) that decides which
+    way the elbow will bend; taking it before the screw starts lets the tracker follow the screw
+    on the branch of ``q_goal``. Stops when the null-space part of ``q_goal - q`` stops shrinking.
+    """
+    rows: list[NDArray] = []
+    q, remaining = q0, np.inf
+    for _ in range(max_rows):
+        T, J_s = robot.kinematics(q)
+        J = point_jacobian(T, J_s)
+        r = _null_space(J, opts.weights) @ (q_goal - q)
+        size = float(np.abs(r).max())
+        if size < 1e-3 or size > 0.98 * remaining:
+            break
+        remaining = size
+        lo, hi = np.maximum(lower, q - step), np.minimum(upper, q + step)
+        G, h = _inequalities(opts, q)
+        e = pose_error(T, T_hold)
+        dq = qp_step(J, e, lo - q, hi - q, opts.weights, r, solver=opts.solver, G=G, h=h)
+        if dq is None:
+            break
+        q = np.clip(q + dq, lo, hi)
+        rows.append(q.copy())
+    return rows
 
 
 def _escape(
