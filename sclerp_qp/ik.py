@@ -49,6 +49,7 @@ class IkSolution:
         )
 
 
+_STALL = 10
 _IK_WEIGHTS = QpWeights(position=1.0, orientation=0.5, damping=1e-5, posture=0.0)
 
 
@@ -84,14 +85,18 @@ def solve_ik(
     lower = robot.lower if within_limits else np.full(robot.n, -np.inf)
     upper = robot.upper if within_limits else np.full(robot.n, np.inf)
     q = np.clip(q_init, lower, upper)
-    best = None
+    best, best_error, stalled = None, np.inf, 0
     for _ in range(max_iterations):
         T, J_s = robot.kinematics(q)
         e = pose_error(T, T_goal)
         ep, ew = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
-        if best is None or ep + 0.1 * ew < best.position_error + 0.1 * best.orientation_error:
-            best = IkSolution(q.copy(), ep, ew)
+        error = ep + 0.1 * ew
+        stalled = 0 if error < 0.99 * best_error else stalled + 1
+        if error < best_error:
+            best, best_error = IkSolution(q.copy(), ep, ew), error
         if ep <= position_tolerance and ew <= orientation_tolerance:
+            break
+        if stalled >= _STALL:  # pinned against the limits: this start will not get there
             break
         e[:3] *= min(1.0, 0.2 / max(ep, 1e-12))
         e[3:] *= min(1.0, 0.5 / max(ew, 1e-12))
@@ -114,6 +119,7 @@ def goal_configurations(
     position_tolerance: float,
     orientation_tolerance: float,
     solver: str = "daqp",
+    enough: int = 4,
 ) -> tuple[list[IkSolution], IkSolution]:
     """Multi-start IK inside the limits: every distinct solution found, and the closest attempt.
 
@@ -126,6 +132,7 @@ def goal_configurations(
         position_tolerance: A solution reaches the goal within this (m).
         orientation_tolerance: And within this (rad).
         solver: The QP backend.
+        enough: Stop once this many distinct solutions are found.
 
     Returns:
         ``(solutions, closest)``: the solutions that reach the goal, duplicates (within 1e-3 rad)
@@ -144,5 +151,7 @@ def goal_configurations(
             np.abs(sol.q - s.q).max() < 1e-3 for s in solutions
         ):
             solutions.append(sol)
+            if len(solutions) >= enough:
+                break
     assert closest is not None
     return solutions, closest
