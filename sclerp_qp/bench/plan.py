@@ -77,10 +77,10 @@ MAX_STEP = 0.1
 LIMIT_TOLERANCE = 1e-9
 """A row counts as outside the limits beyond this excursion (rad or m)."""
 
-OSQP_CASES = 25
-"""qp (osqp) runs on the first this many cases of each arm and set only: an OSQP solve costs
-about 1 ms (against ~30 us for daqp), which puts a full run well beyond half an hour. The table
-then adds qp (daqp) on the same cases (:data:`SAME_CASES`), so that the two solvers compare."""
+OSQP_CASES = 100
+"""qp (osqp) runs on at most the first this many cases of each arm and set: an OSQP solve costs
+about 1 ms (against ~30 us for daqp). With fewer cases than the others the table adds qp (daqp)
+on the same cases (:data:`SAME_CASES`), so that the two solvers compare."""
 
 SAME_CASES = "qp (daqp), osqp's cases"
 """The label of qp (daqp) restricted to the cases qp (osqp) ran."""
