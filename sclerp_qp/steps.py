@@ -194,8 +194,9 @@ def qp_step(
 
 
 _SOLVER_OPTIONS: dict[str, dict[str, object]] = {
-    # ADMM stops at 1e-3 by default, which makes each step 30% wrong; polish to the exact optimum.
-    "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polish": True, "max_iter": 20_000},
+    # ADMM stops at 1e-3 by default, which makes each step 30% wrong. (Polishing would print a
+    # line to C stdout on every solve.)
+    "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polish": False, "max_iter": 20_000},
 }
 
 _NO_ROWS = [np.zeros((0, n)) for n in range(33)]

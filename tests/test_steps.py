@@ -141,3 +141,11 @@ def test_qp_step_respects_extra_rows():
     dq = qp_step(J, e, -np.ones(7), np.ones(7), QpWeights(), G=G, h=np.array([0.25]))
     assert dq[0] <= 0.25 + 1e-9
     assert dq[0] > 0.2
+
+
+def test_osqp_prints_nothing(capfd):
+    rng = np.random.default_rng(2)
+    J = rng.normal(size=(6, 7))
+    e = 1e-3 * rng.normal(size=6)  # no bound active: where OSQP's polish would print
+    qp_step(J, e, -np.ones(7), np.ones(7), QpWeights(), solver="osqp")
+    assert capfd.readouterr().out == ""
