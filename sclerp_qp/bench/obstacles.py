@@ -42,6 +42,7 @@ from ..obstacles import CLEARANCE_TOLERANCE, ObstacleAvoidance, Sphere
 from ..planner import plan
 from ..robot import Robot
 from ..screw import sclerp
+from . import _table
 from .plan import Case, make_cases, score
 
 SETS = ("midpoint", "link")
@@ -306,26 +307,23 @@ TABLE_COLUMNS = (
 
 def markdown_table(summaries: Sequence[Summary]) -> str:
     """One line per arm, ball set and planner."""
-    lines = [
-        "| " + " | ".join(TABLE_COLUMNS) + " |",
-        "|" + "|".join("---" if i < 3 else "---:" for i in range(len(TABLE_COLUMNS))) + "|",
+    return _table.markdown_table(TABLE_COLUMNS, (_cells(s) for s in summaries))
+
+
+def _cells(s: Summary) -> list[str]:
+    return [
+        s.arm,
+        s.set,
+        s.column,
+        f"{s.success}/{s.cases}",
+        str(s.colliding),
+        str(s.blocked),
+        f"{s.clearance_mm_min:.1f}",
+        f"{s.clearance_mm_median:.1f}",
+        f"{s.deviation_mm_median:.3g}",
+        f"{s.deviation_mm_p90:.3g}",
+        f"{s.ms_median:.0f}",
     ]
-    for s in summaries:
-        cells = [
-            s.arm,
-            s.set,
-            s.column,
-            f"{s.success}/{s.cases}",
-            str(s.colliding),
-            str(s.blocked),
-            f"{s.clearance_mm_min:.1f}",
-            f"{s.clearance_mm_median:.1f}",
-            f"{s.deviation_mm_median:.3g}",
-            f"{s.deviation_mm_p90:.3g}",
-            f"{s.ms_median:.0f}",
-        ]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
 
 
 def _header(command: str, count: int, skipped: dict[str, int], seconds: float) -> list[str]:

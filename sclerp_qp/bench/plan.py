@@ -21,7 +21,6 @@ cases under the same load.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import platform
@@ -30,7 +29,7 @@ import sys
 import time
 import warnings
 import zlib
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from datetime import datetime, timezone
 from importlib import metadata
@@ -45,6 +44,7 @@ from ..errors import InvalidInputError
 from ..evaluate import PathMetrics, evaluate_path
 from ..planner import plan
 from ..robot import Robot
+from . import _table
 from .stock_mink import stock_mink_path
 
 SETS = ("global", "local")
@@ -331,7 +331,7 @@ def run(out_dir: str | Path = "results", cases: int = 100, quick: bool = False) 
     t0 = time.perf_counter()
     summaries: list[ColumnSummary] = []
     failures: list[Failure] = []
-    with warnings.catch_warnings(), _c_stdout_silenced():
+    with warnings.catch_warnings():
         # qpsolvers converts mink's dense matrices for OSQP and says so at every solve.
         warnings.filterwarnings("ignore", module=r"qpsolvers")
         warnings.filterwarnings("ignore", message=r".*OSQP.*")
@@ -395,23 +395,6 @@ def run(out_dir: str | Path = "results", cases: int = 100, quick: bool = False) 
     return table
 
 
-@contextlib.contextmanager
-def _c_stdout_silenced() -> Iterator[None]:
-    """Send file descriptor 1 to /dev/null: OSQP's C code prints "Polishing not needed" at every
-    solve whatever its ``verbose`` setting. Python's own ``print`` is flushed first and restored."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        yield
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
-
-
 _FAILURES = "<one line per failed case>"
 
 
@@ -446,28 +429,25 @@ TABLE_COLUMNS = (
 
 def markdown_table(summaries: Sequence[ColumnSummary]) -> str:
     """One line per arm, set and planner."""
-    lines = [
-        "| " + " | ".join(TABLE_COLUMNS) + " |",
-        "|" + "|".join("---" if i < 3 else "---:" for i in range(len(TABLE_COLUMNS))) + "|",
+    return _table.markdown_table(TABLE_COLUMNS, (_cells(s) for s in summaries))
+
+
+def _cells(s: ColumnSummary) -> list[str]:
+    return [
+        s.arm,
+        s.set,
+        s.column,
+        f"{s.success}/{s.cases} ({100.0 * s.success_rate:.0f}%)",
+        "—" if s.column == BASELINE else str(s.false_claims),
+        str(s.outside_limits),
+        f"{s.deviation_mm_median:.3g}",
+        f"{s.deviation_mm_p90:.3g}",
+        f"{s.deviation_rad_median:.3g}",
+        f"{s.deviation_rad_p90:.3g}",
+        f"{s.ms_median:.1f}",
+        f"{s.rows_median:.0f}",
+        "1" if s.column == BASELINE else f"{s.time_ratio:.2f}",
     ]
-    for s in summaries:
-        cells = [
-            s.arm,
-            s.set,
-            s.column,
-            f"{s.success}/{s.cases} ({100.0 * s.success_rate:.0f}%)",
-            "—" if s.column == BASELINE else str(s.false_claims),
-            str(s.outside_limits),
-            f"{s.deviation_mm_median:.3g}",
-            f"{s.deviation_mm_p90:.3g}",
-            f"{s.deviation_rad_median:.3g}",
-            f"{s.deviation_rad_p90:.3g}",
-            f"{s.ms_median:.1f}",
-            f"{s.rows_median:.0f}",
-            "1" if s.column == BASELINE else f"{s.time_ratio:.2f}",
-        ]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
 
 
 def _excursions(summaries: Sequence[ColumnSummary]) -> str:
@@ -486,13 +466,17 @@ def _excursions(summaries: Sequence[ColumnSummary]) -> str:
 
 def target_lines(summaries: Sequence[ColumnSummary]) -> list[str]:
     """The issue's targets for the ``qp`` columns, met or missed, with the numbers."""
-    lines = [
-        "## Targets (qp columns)",
-        "",
-        "| arm | set | planner | success >= 99% | 0 outside limits | 0 false success "
-        "| deviation | time <= 0.5x mink |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
+    columns = (
+        "arm",
+        "set",
+        "planner",
+        "success >= 99%",
+        "0 outside limits",
+        "0 false success",
+        "deviation",
+        "time <= 0.5x mink",
+    )
+    rows = []
 
     def mark(ok: bool, text: str) -> str:
         return f"{'met' if ok else 'MISSED'} ({text})"
@@ -516,8 +500,9 @@ def target_lines(summaries: Sequence[ColumnSummary]) -> list[str]:
             mark(dev_ok, dev),
             mark(s.time_ratio <= 0.5, f"{s.time_ratio:.2f}x"),
         ]
-        lines.append("| " + " | ".join(cells) + " |")
-    return lines
+        rows.append(cells)
+    table = _table.markdown_table(columns, rows, text_columns=len(columns))
+    return ["## Targets (qp columns)", "", *table.splitlines()]
 
 
 def _header(command: str, count: int, osqp_count: int, seconds: float) -> list[str]:

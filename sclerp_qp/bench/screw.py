@@ -20,6 +20,7 @@ import mink
 import numpy as np
 
 from ..screw import ScrewMotion, sclerp
+from ._table import markdown_table
 
 BATCH = 1000
 """Number of ``tau`` values in one batched call."""
@@ -101,20 +102,16 @@ def run(out_dir: str | Path = "results", quick: bool = False) -> str:
     deviation = float(np.abs(motion.at(taus) - reference).max())
     baseline = timings[1].seconds_per_call / BATCH
 
-    lines = [
-        "| method | poses a call | µs a call | poses / s | speed-up vs mink loop |",
-        "|---|---:|---:|---:|---:|",
-    ]
+    rows = []
     for t in timings:
         rate = f"{t.poses_per_second:,.0f}" if t.poses_per_call else "–"
         speed = (
             f"{baseline * t.poses_per_call / t.seconds_per_call:.1f}×" if t.poses_per_call else "–"
         )
-        lines.append(
-            f"| {t.method} | {t.poses_per_call or '–'} | {t.seconds_per_call * 1e6:,.1f} "
-            f"| {rate} | {speed} |"
-        )
-    table = "\n".join(lines)
+        calls = str(t.poses_per_call or "–")
+        rows.append([t.method, calls, f"{t.seconds_per_call * 1e6:,.1f}", rate, speed])
+    columns = ("method", "poses a call", "µs a call", "poses / s", "speed-up vs mink loop")
+    table = markdown_table(columns, rows, text_columns=1)
     note = (
         f"Largest |T_sclerp − T_mink| over the {BATCH} poses: {deviation:.1e}. "
         f"numpy {np.__version__}, mink {version('mink')}, Python {platform.python_version()}, "
