@@ -11,9 +11,11 @@ come easily, so that rows stay on the screw. When the limits block the screw, th
 
 1. ``null_space``: find goal configurations inside the limits (multi-start IK) and track the screw
    again from ``q_start`` with a posture term that steers the redundancy toward one of them;
-2. ``blend``: follow the screw as a soft task beside a posture task on the joint-space line to a
+2. ``damped``: follow the screw with damped least squares and let the hand lag where it cannot
+   keep up (near a singularity the exact screw asks for unbounded joint speed);
+3. ``blend``: follow the screw as a soft task beside a posture task on the joint-space line to a
    goal configuration, with weights from light to stiff until one reaches the goal;
-3. ``joint_space``: move in a straight joint-space line to the nearest goal configuration (always
+4. ``joint_space``: move in a straight joint-space line to the nearest goal configuration (always
    inside the limits, as the box is convex); the screw path is abandoned and the deviation shows it.
    With extra constraints (obstacles) this last resort is not taken, and goal configurations that
    violate them are not steered toward.
@@ -525,6 +527,10 @@ def _plan_qp(robot: Kinematic, q0: NDArray, T_goal: NDArray, opts: PlanOptions) 
     iterations += attempt.iterations
     if attempt.done:
         return _Outcome(attempt.rows, iterations, "null_space")
+    damped = _damped(robot, q0, T_start, T_goal, opts)
+    iterations += damped.iterations
+    if damped.done:
+        return _Outcome(damped.rows, iterations, "damped")
     for weight in _BLEND_WEIGHTS:
         for sol in solutions[:2]:
             blend = _blend(robot, q0, T_start, T_goal, sol.q, weight, opts)
@@ -543,6 +549,53 @@ def _admissible(opts: PlanOptions, q: NDArray) -> bool:
     """True if ``q`` satisfies the extra rows with ``dq = 0`` (e.g. keeps its clearance)."""
     _, h = _inequalities(opts, q)
     return h is None or bool(np.all(h >= 0.0))
+
+
+_DAMPED_WEIGHTS = QpWeights(damping=1e-4, posture=0.0)
+_DAMPED_GIVE_UP = (0.05, 0.5)
+
+
+def _damped(
+    robot: Kinematic, q0: NDArray, T_start: NDArray, T_goal: NDArray, opts: PlanOptions
+) -> _Track:
+    """Follow the screw with damped least squares, letting the hand lag where it cannot keep up.
+
+    Near a singularity the exact screw asks for unbounded joint speed; here every row targets the
+    next pose on a fixed grid, keeps the best it can reach within its bounds, and moves on, so the
+    hand falls behind and off the screw only there (the deviation shows how far). It gives up
+    when the hand falls ``_DAMPED_GIVE_UP`` (m, rad) behind, which means the limits, not a
+    singularity, are in the way. A final phase converges on ``T_goal``.
+    """
+    step = _step_bounds(robot, opts)
+    margin = 1e-9 * (robot.upper - robot.lower)
+    lower, upper = robot.lower + margin, robot.upper - margin
+    tol = (opts.position_tolerance, opts.orientation_tolerance)
+    damped = replace(opts, weights=replace(opts.weights, damping=_DAMPED_WEIGHTS.damping))
+    motion = ScrewMotion.between(T_start, T_goal)
+    dist = screw_distance(T_start, T_goal)
+    k = int(np.ceil(max(1.0, dist.translation / 0.01, dist.angle / 0.03)))
+    q, rows, iterations = q0.copy(), [q0.copy()], 0
+    for i in range(1, k + 1):
+        box = _RowBox(np.maximum(lower, q - step), np.minimum(upper, q + step))
+        row = _reach(robot, q, motion.at(i / k), box, tol, damped, None)
+        iterations += row.solves
+        q = row.q
+        rows.append(q.copy())
+        e = pose_error(robot.kinematics(q)[0], motion.at(i / k))
+        if np.linalg.norm(e[:3]) > _DAMPED_GIVE_UP[0] or np.linalg.norm(e[3:]) > _DAMPED_GIVE_UP[1]:
+            return _Track(rows, 0.0, iterations)
+    goal_tol = (0.3 * opts.position_tolerance, 0.3 * opts.orientation_tolerance)
+    for _ in range(40):
+        box = _RowBox(np.maximum(lower, q - step), np.minimum(upper, q + step))
+        row = _reach(robot, q, T_goal, box, goal_tol, opts, None)
+        iterations += row.solves
+        if row.solves == 0:
+            return _Track(rows, 1.0, iterations)
+        q = row.q
+        rows.append(q.copy())
+        if row.ok:
+            return _Track(rows, 1.0, iterations)
+    return _Track(rows, 0.0, iterations)
 
 
 _BLEND_WEIGHTS = (0.001, 0.01, 0.1, 1.0, 10.0)

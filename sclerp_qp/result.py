@@ -86,7 +86,7 @@ class PlanResult:
         iterations: Solver iterations spent (one per row for ``pinv``; QP solves for ``qp``).
         seconds: Wall-clock time of the plan.
         repair: What the planner did when the screw path could not be followed: ``"none"``,
-            ``"null_space"``, ``"replan"`` or ``"joint_space"``.
+            ``"null_space"``, ``"damped"``, ``"blend"`` or ``"joint_space"``.
         message: A sentence for the user: what happened and, where it failed, why.
         min_clearance: The smallest distance between a robot geom and an obstacle (m), or None
             when no obstacles were given.

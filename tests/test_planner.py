@@ -119,7 +119,7 @@ def test_global_move_is_repaired_inside_limits():
         ep, ew = _fk_errors(robot, res.q[-1], robot.fk(qg))
         assert res.success and ep <= 1e-4 and ew <= 1e-3
         assert _inside(robot, res.q)
-        assert res.repair in {"none", "null_space", "blend", "joint_space"}
+        assert res.repair in {"none", "null_space", "damped", "blend", "joint_space"}
 
 
 def test_osqp_paths_stay_inside_limits(baxter):
