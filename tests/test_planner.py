@@ -185,3 +185,17 @@ def test_bad_input_raises_value_error_naming_it(baxter, kwargs, error, match):
 def test_empty_sequence_is_refused(baxter):
     with pytest.raises(sq.InvalidInputError, match="at least one"):
         sq.plan_sequence(baxter, np.zeros(7), [])
+
+
+def test_a_screw_through_a_wrist_singularity_is_repaired_by_lagging():
+    robot = robots.ur5e()  # no redundancy: only the damped repair keeps close to the screw
+    q0 = np.array([4.2236, -1.3457, 0.136, -4.2441, 2.6451, 4.5805])
+    T_goal = robot.fk(np.array([4.1111, -1.3474, -0.1653, -4.5673, 2.4275, 4.5044]))
+    blocked = sq.plan(robot, q0, T_goal, repair=False)
+    assert blocked.status is sq.Status.STUCK and "blocked at tau" in blocked.message
+    res = sq.plan(robot, q0, T_goal)
+    ep, ew = _fk_errors(robot, res.q[-1], T_goal)
+    assert res.success and ep <= 1e-4 and ew <= 1e-3
+    assert _inside(robot, res.q)
+    assert res.repair == "damped"
+    assert res.max_deviation_position < 0.02  # the hand lags near the singularity only
