@@ -281,9 +281,23 @@ class _Track:
         return self.tau >= 1.0
 
 
-def _step_bounds(robot: Kinematic, opts: PlanOptions) -> NDArray:
-    v = np.asarray(robot.velocity_limits, dtype=float)
-    return opts.max_step * v / v.max()
+class _Bounds(NamedTuple):
+    """The joint limits (a hair inside) and the per-row step bound of a plan."""
+
+    lower: NDArray
+    upper: NDArray
+    step: NDArray
+
+    @classmethod
+    def of(cls, robot: Kinematic, opts: PlanOptions) -> _Bounds:
+        """Joint i moves at most ``max_step * v_i / max(v)`` a row (v the velocity limits)."""
+        v = np.asarray(robot.velocity_limits, dtype=float)
+        margin = 1e-9 * (robot.upper - robot.lower)
+        return cls(robot.lower + margin, robot.upper - margin, opts.max_step * v / v.max())
+
+    def box(self, q: NDArray) -> _RowBox:
+        """The box of the row after ``q``: the limits intersected with the step around ``q``."""
+        return _RowBox(np.maximum(self.lower, q - self.step), np.minimum(self.upper, q + self.step))
 
 
 def _track(
@@ -305,9 +319,7 @@ def _track(
     posture toward ``q_goal`` with a growing weight, which can get an arm out of a stretched or
     limit-pinned start.
     """
-    step = _step_bounds(robot, opts)
-    margin = 1e-9 * (robot.upper - robot.lower)
-    lower, upper = robot.lower + margin, robot.upper - margin
+    bounds = _Bounds.of(robot, opts)
     tol_path = (opts.position_tolerance, opts.orientation_tolerance)
     tol_goal = (0.3 * opts.position_tolerance, 0.3 * opts.orientation_tolerance)
     motion = ScrewMotion.between(T_start, T_goal)
@@ -317,11 +329,11 @@ def _track(
     q, tau, iterations = q0.copy(), 0.0, 0
     rows = [q.copy()]
     if q_goal is not None:
-        rows += _self_motion(robot, q0, T_start, q_goal, lower, upper, step, opts)
+        rows += _self_motion(robot, q0, T_start, q_goal, bounds, opts)
         q = rows[-1].copy()
     while tau < 1.0 and iterations < opts.max_iterations:
         tau_next = min(1.0, tau + dtau)
-        box = _RowBox(np.maximum(lower, q - step), np.minimum(upper, q + step))
+        box = bounds.box(q)
         T_target = motion.at(tau_next)
         tol = tol_goal if tau_next >= 1.0 else tol_path
         row = _reach(robot, q, T_target, box, tol, opts, q_goal)
@@ -418,9 +430,7 @@ def _self_motion(
     q0: NDArray,
     T_hold: NDArray,
     q_goal: NDArray,
-    lower: NDArray,
-    upper: NDArray,
-    step: NDArray,
+    bounds: _Bounds,
     opts: PlanOptions,
     max_rows: int = 40,
 ) -> list[NDArray]:
@@ -440,13 +450,13 @@ def _self_motion(
         if size < 1e-3 or size > 0.98 * remaining:
             break
         remaining = size
-        lo, hi = np.maximum(lower, q - step), np.minimum(upper, q + step)
+        box = bounds.box(q)
         G, h = _inequalities(opts, q)
         e = pose_error(T, T_hold)
-        dq = qp_step(J, e, lo - q, hi - q, opts.weights, r, solver=opts.solver, G=G, h=h)
+        dq = qp_step(J, e, box.lo - q, box.hi - q, opts.weights, r, solver=opts.solver, G=G, h=h)
         if dq is None:
             break
-        q = np.clip(q + dq, lo, hi)
+        q = np.clip(q + dq, box.lo, box.hi)
         rows.append(q.copy())
     return rows
 
@@ -512,7 +522,7 @@ def _plan_qp(robot: Kinematic, q0: NDArray, T_goal: NDArray, opts: PlanOptions) 
         opts.orientation_tolerance,
         opts.solver,
     )
-    step = _step_bounds(robot, opts)
+    step = _Bounds.of(robot, opts).step
     guarded = opts.constraints is not None  # a joint-space move would ignore the obstacles
     if not solutions:
         rows = first.rows if guarded else first.rows + _joint_line(q_stuck, closest.q, step)[1:]
@@ -566,9 +576,7 @@ def _damped(
     when the hand falls ``_DAMPED_GIVE_UP`` (m, rad) behind, which means the limits, not a
     singularity, are in the way. A final phase converges on ``T_goal``.
     """
-    step = _step_bounds(robot, opts)
-    margin = 1e-9 * (robot.upper - robot.lower)
-    lower, upper = robot.lower + margin, robot.upper - margin
+    bounds = _Bounds.of(robot, opts)
     tol = (opts.position_tolerance, opts.orientation_tolerance)
     damped = replace(opts, weights=replace(opts.weights, damping=_DAMPED_WEIGHTS.damping))
     motion = ScrewMotion.between(T_start, T_goal)
@@ -576,7 +584,7 @@ def _damped(
     k = int(np.ceil(max(1.0, dist.translation / 0.01, dist.angle / 0.03)))
     q, rows, iterations = q0.copy(), [q0.copy()], 0
     for i in range(1, k + 1):
-        box = _RowBox(np.maximum(lower, q - step), np.minimum(upper, q + step))
+        box = bounds.box(q)
         row = _reach(robot, q, motion.at(i / k), box, tol, damped, None)
         iterations += row.solves
         q = row.q
@@ -584,18 +592,7 @@ def _damped(
         e = pose_error(robot.kinematics(q)[0], motion.at(i / k))
         if np.linalg.norm(e[:3]) > _DAMPED_GIVE_UP[0] or np.linalg.norm(e[3:]) > _DAMPED_GIVE_UP[1]:
             return _Track(rows, 0.0, iterations)
-    goal_tol = (0.3 * opts.position_tolerance, 0.3 * opts.orientation_tolerance)
-    for _ in range(40):
-        box = _RowBox(np.maximum(lower, q - step), np.minimum(upper, q + step))
-        row = _reach(robot, q, T_goal, box, goal_tol, opts, None)
-        iterations += row.solves
-        if row.solves == 0:
-            return _Track(rows, 1.0, iterations)
-        q = row.q
-        rows.append(q.copy())
-        if row.ok:
-            return _Track(rows, 1.0, iterations)
-    return _Track(rows, 0.0, iterations)
+    return _converge(robot, rows, T_goal, bounds, opts, iterations, max_rows=40)
 
 
 _BLEND_WEIGHTS = (0.001, 0.01, 0.1, 1.0, 10.0)
@@ -619,20 +616,16 @@ def _blend(
     ``T_goal``. Larger weights stay closer to the joint line (and farther
     from the screw).
     """
-    step = _step_bounds(robot, opts)
-    margin = 1e-9 * (robot.upper - robot.lower)
-    lower, upper = robot.lower + margin, robot.upper - margin
-    tol = (0.3 * opts.position_tolerance, 0.3 * opts.orientation_tolerance)
+    bounds = _Bounds.of(robot, opts)
     motion = ScrewMotion.between(T_start, T_goal)
     dist = screw_distance(T_start, T_goal)
-    k = int(
-        np.ceil(max(1.0, dist.translation / 0.01, dist.angle / 0.03, *(np.abs(q_goal - q0) / step)))
-    )
+    joint_rows = np.abs(q_goal - q0) / bounds.step
+    k = int(np.ceil(max(1.0, dist.translation / 0.01, dist.angle / 0.03, *joint_rows)))
     weights = replace(opts.weights, posture=weight)
     q, rows, iterations = q0.copy(), [q0.copy()], 0
     for i in range(1, k + _SETTLE + 1):
         tau = min(1.0, i / k)
-        box = _RowBox(np.maximum(lower, q - step), np.minimum(upper, q + step))
+        box = bounds.box(q)
         T, J_s = robot.kinematics(q)
         e = pose_error(T, motion.at(tau))
         if tau >= 1.0 and np.linalg.norm(e[:3]) < 1e-3 and np.linalg.norm(e[3:]) < 1e-2:
@@ -647,9 +640,23 @@ def _blend(
         if dq is not None:
             q = np.clip(q + dq, box.lo, box.hi)
         rows.append(q.copy())
-    for _ in range(20):
-        box = _RowBox(np.maximum(lower, q - step), np.minimum(upper, q + step))
-        row = _reach(robot, q, T_goal, box, tol, opts, None)
+    return _converge(robot, rows, T_goal, bounds, opts, iterations, max_rows=20)
+
+
+def _converge(
+    robot: Kinematic,
+    rows: list[NDArray],
+    T_goal: NDArray,
+    bounds: _Bounds,
+    opts: PlanOptions,
+    iterations: int,
+    max_rows: int,
+) -> _Track:
+    """Append rows from ``rows[-1]`` that converge on ``T_goal`` (a third of the tolerances)."""
+    tol = (0.3 * opts.position_tolerance, 0.3 * opts.orientation_tolerance)
+    q = rows[-1]
+    for _ in range(max_rows):
+        row = _reach(robot, q, T_goal, bounds.box(q), tol, opts, None)
         iterations += row.solves
         if row.solves == 0:
             return _Track(rows, 1.0, iterations)
