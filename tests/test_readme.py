@@ -1,0 +1,24 @@
+"""The README's Python API block runs as written and does what it says."""
+
+from pathlib import Path
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def _block(heading: str) -> str:
+    text = README.read_text()
+    section = text[text.index(heading) :]
+    start = section.index("```python") + len("```python")
+    return section[start : section.index("```", start)]
+
+
+def test_api_in_ten_lines_runs():
+    code = _block("## The Python API in ten lines")
+    assert len([line for line in code.splitlines() if line.strip()]) <= 10
+    scope: dict = {}
+    exec(compile(code, "README.md", "exec"), scope)
+    res, segs, robot = scope["res"], scope["segs"], scope["robot"]
+    assert res.success
+    assert len(segs) == 2 and all(s.success for s in segs)
+    assert (segs[1].q[0] == segs[0].q[-1]).all()
+    assert abs(robot.fk(res.q[-1])[:3, 3] - scope["T_goal"][:3, 3]).max() <= 1e-4
