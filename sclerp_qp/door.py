@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import robots
+from .dualquat import rotation_angle
 from .errors import InvalidInputError, UnknownChoiceError
 from .output import (
     MoveSummary,
@@ -136,11 +137,6 @@ def _angle_about(axis: NDArray, R: NDArray) -> float:
     """The angle of the rotation about ``axis`` closest to ``R`` (max trace of Rot^T R)."""
     axial = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
     return math.atan2(float(axis @ axial), float(np.trace(R) - axis @ R @ axis))
-
-
-def rotation_angle(R: NDArray) -> float:
-    """The angle (rad) of the rotation ``R``."""
-    return math.acos(float(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
 
 
 class HandleGap(NamedTuple):
@@ -268,7 +264,7 @@ class DoorScene:
             gaps.append(
                 (
                     float(np.linalg.norm(T_ee[:3, 3] - T_h[:3, 3])),
-                    rotation_angle(T_ee[:3, :3].T @ T_h[:3, :3]),
+                    float(rotation_angle(T_ee[:3, :3].T @ T_h[:3, :3])),
                 )
             )
             angles.append((door, knob))

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .dualquat import rotation_angle
 from .ik import Kinematic
 from .result import LimitViolation
 from .screw import ScrewMotion
@@ -49,16 +50,6 @@ class PathMetrics:
             self.final_position_error <= position_tolerance
             and self.final_orientation_error <= orientation_tolerance
         )
-
-
-def rotation_angle(R: NDArray) -> NDArray:
-    """The rotation angle of each rotation matrix in ``R`` (..., 3, 3), in [0, pi]."""
-    tr = np.trace(R, axis1=-2, axis2=-1)
-    skew = np.stack(
-        [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]],
-        axis=-1,
-    )
-    return np.arctan2(0.5 * np.linalg.norm(skew, axis=-1), 0.5 * (tr - 1.0))
 
 
 def limit_violations(

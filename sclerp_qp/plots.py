@@ -16,6 +16,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
+from .dualquat import rotation_angle
 from .result import PlanResult
 
 MOVE_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:olive")
@@ -224,8 +225,7 @@ def _distance_to_goal(plan: PlanResult) -> NDArray[np.float64]:
     T_goal = plan.T_goal
     position = np.linalg.norm(plan.poses[:, :3, 3] - T_goal[:3, 3], axis=1)
     R_err = np.einsum("nji,jk->nik", plan.poses[:, :3, :3], T_goal[:3, :3])
-    cos = np.clip((np.trace(R_err, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
-    return np.column_stack([position, np.arccos(cos)])
+    return np.column_stack([position, rotation_angle(R_err)])
 
 
 def save(fig: Figure, path: str | Path, dpi: int = 110) -> Path:

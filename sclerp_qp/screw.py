@@ -31,6 +31,7 @@ from .dualquat import (
     _screw_parameters,
     _sinc,
     _sinc_derivative_over_a,
+    rotation_angle,
 )
 from .errors import InvalidInputError, UnknownChoiceError
 
@@ -207,11 +208,7 @@ def screw_distance(T_a: ArrayLike, T_b: ArrayLike) -> ScrewDistance:
     """
     Ta = as_transform(T_a, "T_a")
     Tb = as_transform(T_b, "T_b")
-    R = Ta[:3, :3].T @ Tb[:3, :3]
-    # atan2 of sin θ = |vee(R − Rᵀ)|/2 and cos θ = (tr R − 1)/2 is accurate near 0 and near π.
-    sin_theta = 0.5 * np.linalg.norm([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    cos_theta = 0.5 * (np.trace(R) - 1.0)
-    angle = float(np.arctan2(sin_theta, cos_theta))
+    angle = float(rotation_angle(Ta[:3, :3].T @ Tb[:3, :3]))
     return ScrewDistance(angle, float(np.linalg.norm(Tb[:3, 3] - Ta[:3, 3])))
 
 
