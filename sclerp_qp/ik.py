@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .steps import QpWeights, point_jacobian, pose_error, qp_step
 
@@ -25,6 +25,8 @@ class Kinematic(Protocol):
     velocity_limits: NDArray
 
     def kinematics(self, q: NDArray) -> tuple[NDArray, NDArray]: ...
+
+    def check_q(self, q: ArrayLike, name: str = "q") -> NDArray: ...
 
 
 @dataclass(frozen=True)
