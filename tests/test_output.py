@@ -74,12 +74,13 @@ def test_csv_round_trip_and_pose_columns_match_fk(arm, tmp_path):
 
 
 @settings(max_examples=25, deadline=None)
-@given(st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3))
-def test_pose_columns_keep_the_quaternion_sign_continuous(angles):
+@given(st.floats(0.0, np.pi), st.floats(-np.pi, np.pi))
+def test_pose_columns_keep_the_quaternion_sign_continuous(polar, azimuth):
     """Along a rotation about a fixed axis the quaternion never jumps to its antipode."""
-    axis = np.array(angles) / (np.linalg.norm(angles) or 1.0)
-    if not np.any(axis):
-        axis = np.array([0.0, 0.0, 1.0])
+    # A unit axis by construction: normalising drawn vectors underflows for ones like 3e-235.
+    axis = np.array(
+        [np.sin(polar) * np.cos(azimuth), np.sin(polar) * np.sin(azimuth), np.cos(polar)]
+    )
     poses = []
     for theta in np.linspace(0.0, 2.0 * np.pi, 40):
         quat = np.r_[np.cos(theta / 2), np.sin(theta / 2) * axis]

@@ -1,0 +1,20 @@
+"""Shared test set-up: a deterministic hypothesis profile for CI."""
+
+from __future__ import annotations
+
+import os
+
+from hypothesis import HealthCheck, settings
+
+# CI (and anyone who sets HYPOTHESIS_PROFILE=ci) draws the same examples on every run and keeps
+# no example database, so a run neither flakes nor replays a failure from an earlier one.
+settings.register_profile(
+    "ci",
+    derandomize=True,
+    database=None,
+    print_blob=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+settings.load_profile(
+    os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "default")
+)
