@@ -10,8 +10,9 @@ from __future__ import annotations
 import sys
 
 import sclerp_qp
-from sclerp_qp import output, plots, robots
-from sclerp_qp.door import seed_task
+from sclerp_qp import robots
+from sclerp_qp.apps import output, plots
+from sclerp_qp.apps.door import seed_task
 
 
 def main(out_dir: str = "results/examples/compare_pinv_qp") -> dict:

@@ -13,7 +13,7 @@ import sys
 import numpy as np
 
 import sclerp_qp
-from sclerp_qp import output
+from sclerp_qp.apps import output
 
 W1, W2, L1, L2, H1, H2 = 0.109, 0.082, 0.425, 0.392, 0.089, 0.095  # metres
 

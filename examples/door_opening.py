@@ -11,8 +11,9 @@ import sys
 import numpy as np
 
 import sclerp_qp
-from sclerp_qp import output, robots
-from sclerp_qp.door import default_scene, hinge_task
+from sclerp_qp import robots
+from sclerp_qp.apps import output
+from sclerp_qp.apps.door import default_scene, hinge_task
 
 
 def main(out_dir: str = "results/examples/door_opening") -> dict:

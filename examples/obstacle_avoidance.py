@@ -19,9 +19,10 @@ import numpy as np
 from matplotlib.figure import Figure
 
 import sclerp_qp
-from sclerp_qp.obstacle_scene import obstacle_task, scene_file
-from sclerp_qp.obstacles import ObstacleAvoidance, Sphere
-from sclerp_qp.plots import link_points, save
+from sclerp_qp.apps.obstacle_scene import obstacle_task, scene_file
+from sclerp_qp.apps.plots import link_points, save
+from sclerp_qp.ik.collision import ObstacleAvoidance
+from sclerp_qp.robot.obstacles import Sphere
 
 CLEARANCE = 0.01
 COLOURS = {"pinv, no ball": "tab:red", "qp, no ball": "tab:orange", "qp, avoiding": "tab:blue"}

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-from . import robots
 from .errors import (
     InvalidConfigurationError,
     InvalidInputError,
@@ -18,11 +17,8 @@ from .errors import (
     SclerpQPError,
     UnknownChoiceError,
 )
-from .obstacles import Box, Capsule, ObstacleAvoidance, Sphere
-from .planner import METHODS, PlanOptions, plan, plan_sequence
-from .result import LimitViolation, PlanResult, Status
-from .robot import Robot
-from .screw import (
+from .geometry import dualquat
+from .geometry.screw import (
     KinlibSchedule,
     ScrewDistance,
     ScrewMotion,
@@ -32,6 +28,13 @@ from .screw import (
     sclerp,
     screw_distance,
 )
+from .ik.collision import ObstacleAvoidance
+from .planning.planner import METHODS, PlanOptions, plan, plan_sequence
+from .planning.result import LimitViolation, PlanResult, Status
+from .robot import bundled as robots
+from .robot import dh
+from .robot.obstacles import Box, Capsule, Sphere
+from .robot.robot import Robot
 
 __all__ = [
     "METHODS",
@@ -58,6 +61,8 @@ __all__ = [
     "StepSchedule",
     "UnknownChoiceError",
     "__version__",
+    "dh",
+    "dualquat",
     "get_schedule",
     "plan",
     "plan_sequence",

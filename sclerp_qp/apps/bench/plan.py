@@ -1,0 +1,571 @@
+"""``sclerp-qp bench plan``: pinv, qp (daqp), qp (osqp) and the stock mink loop on random cases.
+
+Cases, per bundled arm and fixed seeds: ``q_start`` uniform inside the limits with 5% margins, and
+a goal ``T_goal = FK(q_other)``, where ``q_other`` is
+
+- ``global``: another configuration drawn like ``q_start``;
+- ``local``: ``clip(q_start + u)`` into the limits, ``u`` uniform in [-0.5, 0.5] per joint (rad,
+  or m for a prismatic joint): the everyday short move.
+
+Every case is drawn from its own stream, so the first k cases are the same whatever the count.
+
+Every figure is recomputed from the rows by forward kinematics (:func:`~sclerp_qp.planning.evaluate.
+evaluate_path`); no planner's own claim is taken. A case succeeds if the last row is within
+1e-4 m and 1e-3 rad of the goal, every row is inside the limits (to :data:`LIMIT_TOLERANCE`) and
+no joint moves more than 0.1 (rad or m) between rows. The deviation is a case's largest distance
+of a row from the screw path, over every case of a column (successful or not).
+
+All columns of one case run back to back in one process, so that the time ratios compare the same
+cases under the same load.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+import warnings
+import zlib
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from datetime import datetime, timezone
+from importlib import metadata
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ...errors import InvalidInputError
+from ...planning.evaluate import PathMetrics, evaluate_path
+from ...planning.planner import plan
+from ...robot import bundled as robots
+from ...robot.robot import Robot
+from . import _table
+from .stock_mink import stock_mink_path
+
+SETS = ("global", "local")
+"""The case sets: a goal anywhere in the workspace, or a short move."""
+
+COLUMNS = ("pinv", "qp (daqp)", "qp (osqp)", "mink loop")
+"""The planners compared, in table order."""
+
+BASELINE = "mink loop"
+"""The column the time ratios divide by."""
+
+SEED = 2024
+"""Root seed of every case stream."""
+
+MARGIN = 0.05
+"""Margin inside the limits for random configurations, as a fraction of each joint's range."""
+
+LOCAL_OFFSET = 0.5
+"""Half-width of the uniform joint offset of a ``local`` goal (rad or m)."""
+
+POSITION_TOLERANCE = 1e-4
+"""Final position error of a success (m)."""
+
+ORIENTATION_TOLERANCE = 1e-3
+"""Final orientation error of a success (rad)."""
+
+MAX_STEP = 0.1
+"""Largest joint move between rows of a success (rad or m)."""
+
+LIMIT_TOLERANCE = 1e-9
+"""A row counts as outside the limits beyond this excursion (rad or m)."""
+
+OSQP_CASES = 100
+"""qp (osqp) runs on at most the first this many cases of each arm and set: an OSQP solve costs
+about 1 ms (against ~30 us for daqp). With fewer cases than the others the table adds qp (daqp)
+on the same cases (:data:`SAME_CASES`), so that the two solvers compare."""
+
+SAME_CASES = "qp (daqp), osqp's cases"
+"""The label of qp (daqp) restricted to the cases qp (osqp) ran."""
+
+QUICK_CASES = 5
+"""Cases per arm and set with ``quick=True`` (at most)."""
+
+
+class Case(NamedTuple):
+    """One benchmark case.
+
+    Attributes:
+        arm: The bundled arm's name.
+        set: ``"global"`` or ``"local"``.
+        index: The case's number within its arm and set.
+        q_start: The start configuration.
+        q_goal: The configuration whose end-effector pose is the goal.
+        T_goal: ``FK(q_goal)``, the goal pose ``T_world_ee``.
+    """
+
+    arm: str
+    set: str
+    index: int
+    q_start: NDArray[np.float64]
+    q_goal: NDArray[np.float64]
+    T_goal: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class CaseResult:
+    """How one column did on one case, by forward kinematics from its rows.
+
+    Attributes:
+        success: Reached within tolerance, inside the limits, no jump.
+        claimed: The planner's own ``res.success`` (None for the stock loop, which claims none).
+        status: The planner's status, or ``"ran"`` / ``"qp_failed"`` for the stock loop.
+        outside_limits: Some row leaves the limits by more than :data:`LIMIT_TOLERANCE`.
+        final_position_error: m.
+        final_orientation_error: rad.
+        max_limit_violation: rad or m.
+        max_joint_step: rad or m.
+        deviation_position: Largest distance of a row from the screw path (m).
+        deviation_orientation: Largest angle of a row from the screw path (rad).
+        seconds: Wall-clock time of the call.
+        rows: Rows of the path.
+    """
+
+    success: bool
+    claimed: bool | None
+    status: str
+    outside_limits: bool
+    final_position_error: float
+    final_orientation_error: float
+    max_limit_violation: float
+    max_joint_step: float
+    deviation_position: float
+    deviation_orientation: float
+    seconds: float
+    rows: int
+
+    @property
+    def false_claim(self) -> bool:
+        """The planner claims success but the check by forward kinematics fails."""
+        return bool(self.claimed) and not self.success
+
+
+@dataclass(frozen=True)
+class ColumnSummary:
+    """One line of the table: a column's figures over the cases of one arm and set.
+
+    Attributes:
+        arm: The arm.
+        set: The case set.
+        column: The planner (one of :data:`COLUMNS`).
+        cases: Cases run.
+        success: Cases that succeed (by FK).
+        false_claims: Cases where ``res.success`` is True but the FK check fails.
+        outside_limits: Cases with a row outside the limits.
+        max_limit_violation: The largest excursion of a row outside the limits (rad or m).
+        deviation_mm_median: Median of the cases' position deviation (mm).
+        deviation_mm_p90: 90th percentile of the position deviation (mm).
+        deviation_rad_median: Median of the cases' orientation deviation (rad).
+        deviation_rad_p90: 90th percentile of the orientation deviation (rad).
+        ms_median: Median time per case (ms).
+        rows_median: Median rows per case.
+        time_ratio: Median over the cases of this column's time / the stock loop's time.
+    """
+
+    arm: str
+    set: str
+    column: str
+    cases: int
+    success: int
+    false_claims: int
+    outside_limits: int
+    max_limit_violation: float
+    deviation_mm_median: float
+    deviation_mm_p90: float
+    deviation_rad_median: float
+    deviation_rad_p90: float
+    ms_median: float
+    rows_median: float
+    time_ratio: float
+
+    @property
+    def success_rate(self) -> float:
+        """The fraction of cases that succeed."""
+        return self.success / self.cases
+
+
+Runner = Callable[[Robot, NDArray, NDArray], tuple[NDArray, bool | None, str, float]]
+"""A column: ``(robot, q_start, T_goal) -> (rows, claimed success, status, seconds)``."""
+
+
+def _planner(method: str, solver: str) -> Runner:
+    def run(robot: Robot, q_start: NDArray, T_goal: NDArray):
+        t0 = time.perf_counter()
+        res = plan(robot, q_start, T_goal, method=method, solver=solver)
+        return res.q, bool(res.success), str(res.status), time.perf_counter() - t0
+
+    return run
+
+
+def _stock(robot: Robot, q_start: NDArray, T_goal: NDArray):
+    path = stock_mink_path(robot, q_start, T_goal, solver="daqp")
+    return path.q, None, "qp_failed" if path.failed else "ran", path.seconds
+
+
+RUNNERS: dict[str, Runner] = {
+    "pinv": _planner("pinv", "daqp"),
+    "qp (daqp)": _planner("qp", "daqp"),
+    "qp (osqp)": _planner("qp", "osqp"),
+    "mink loop": _stock,
+}
+
+
+# --- cases ------------------------------------------------------------------------------------
+
+
+def make_cases(robot: Robot, arm: str, case_set: str, count: int) -> list[Case]:
+    """The first ``count`` cases of ``arm`` and ``case_set`` (see the module docstring)."""
+    lo, hi = np.asarray(robot.lower), np.asarray(robot.upper)
+    margin = MARGIN * (hi - lo)
+    stream = (SEED, zlib.crc32(arm.encode()), SETS.index(case_set))
+    cases = []
+    for i in range(count):
+        rng = np.random.default_rng((*stream, i))
+        q_start = rng.uniform(lo + margin, hi - margin)
+        if case_set == "global":
+            q_goal = rng.uniform(lo + margin, hi - margin)
+        else:
+            q_goal = np.clip(q_start + rng.uniform(-LOCAL_OFFSET, LOCAL_OFFSET, robot.n), lo, hi)
+        cases.append(Case(arm, case_set, i, q_start, q_goal, robot.fk(q_goal)))
+    return cases
+
+
+# --- one case ---------------------------------------------------------------------------------
+
+
+def score(
+    robot: Robot,
+    case: Case,
+    rows: NDArray,
+    claimed: bool | None,
+    status: str,
+    seconds: float,
+) -> CaseResult:
+    """Judge a path of ``case`` by forward kinematics from its ``rows``."""
+    m: PathMetrics = evaluate_path(robot, rows, robot.fk(case.q_start), case.T_goal)
+    success = (
+        m.reached(POSITION_TOLERANCE, ORIENTATION_TOLERANCE)
+        and m.max_limit_violation <= LIMIT_TOLERANCE
+        and m.max_joint_step <= MAX_STEP + LIMIT_TOLERANCE
+        and np.array_equal(rows[0], case.q_start)
+    )
+    return CaseResult(
+        success=bool(success),
+        claimed=claimed,
+        status=status,
+        outside_limits=m.max_limit_violation > LIMIT_TOLERANCE,
+        final_position_error=m.final_position_error,
+        final_orientation_error=m.final_orientation_error,
+        max_limit_violation=m.max_limit_violation,
+        max_joint_step=m.max_joint_step,
+        deviation_position=m.max_deviation_position,
+        deviation_orientation=m.max_deviation_orientation,
+        seconds=seconds,
+        rows=int(rows.shape[0]),
+    )
+
+
+def summarize(
+    arm: str, case_set: str, column: str, results: Sequence[CaseResult], baseline: Sequence[float]
+) -> ColumnSummary:
+    """The table line of ``column``; ``baseline`` holds the stock loop's seconds, case by case."""
+    dev_p = np.array([r.deviation_position for r in results]) * 1e3
+    dev_r = np.array([r.deviation_orientation for r in results])
+    seconds = np.array([r.seconds for r in results])
+    return ColumnSummary(
+        arm=arm,
+        set=case_set,
+        column=column,
+        cases=len(results),
+        success=sum(r.success for r in results),
+        false_claims=sum(r.false_claim for r in results),
+        outside_limits=sum(r.outside_limits for r in results),
+        max_limit_violation=max(r.max_limit_violation for r in results),
+        deviation_mm_median=float(np.median(dev_p)),
+        deviation_mm_p90=float(np.percentile(dev_p, 90)),
+        deviation_rad_median=float(np.median(dev_r)),
+        deviation_rad_p90=float(np.percentile(dev_r, 90)),
+        ms_median=float(np.median(seconds) * 1e3),
+        rows_median=float(np.median([r.rows for r in results])),
+        time_ratio=float(np.median(seconds / np.asarray(baseline[: len(results)]))),
+    )
+
+
+# --- the run ----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Failure:
+    """A case a column did not succeed on, for the JSON record."""
+
+    arm: str
+    set: str
+    case: int
+    column: str
+    result: CaseResult
+
+
+def run(out_dir: str | Path = "results", cases: int = 100, quick: bool = False) -> str:
+    """Run the benchmark, print its table, write ``benchmark.md`` and ``benchmark.json``.
+
+    Args:
+        out_dir: The folder to write into (created if missing).
+        cases: Cases per arm and set.
+        quick: At most :data:`QUICK_CASES` cases per arm and set, for a smoke test.
+
+    Returns:
+        The markdown table.
+    """
+    count = min(cases, QUICK_CASES) if quick else cases
+    if count < 1:
+        raise InvalidInputError(f"cases must be >= 1, got {cases}")
+    osqp_count = min(count, OSQP_CASES)
+    command = f"sclerp-qp bench plan --out {out_dir} --cases {cases}" + (" --quick" * quick)
+    t0 = time.perf_counter()
+    summaries: list[ColumnSummary] = []
+    failures: list[Failure] = []
+    with warnings.catch_warnings():
+        # qpsolvers converts mink's dense matrices for OSQP and says so at every solve.
+        warnings.filterwarnings("ignore", module=r"qpsolvers")
+        warnings.filterwarnings("ignore", message=r".*OSQP.*")
+        for arm in robots.BUNDLED:
+            robot = robots.get(arm)
+            for case_set in SETS:
+                results: dict[str, list[CaseResult]] = {c: [] for c in COLUMNS}
+                for case in make_cases(robot, arm, case_set, count):
+                    for column in COLUMNS:
+                        if column == "qp (osqp)" and case.index >= osqp_count:
+                            continue
+                        rows, claimed, status, seconds = RUNNERS[column](
+                            robot, case.q_start, case.T_goal
+                        )
+                        result = score(robot, case, rows, claimed, status, seconds)
+                        results[column].append(result)
+                        if not result.success:
+                            failures.append(Failure(arm, case_set, case.index, column, result))
+                    done = case.index + 1
+                    if done % 10 == 0 or done == count:
+                        _progress(f"{arm} {case_set}: {done}/{count} cases", t0)
+                baseline = [r.seconds for r in results[BASELINE]]
+                summaries += [summarize(arm, case_set, c, results[c], baseline) for c in COLUMNS]
+                if osqp_count < count:
+                    daqp = results["qp (daqp)"][:osqp_count]
+                    summaries.append(summarize(arm, case_set, SAME_CASES, daqp, baseline))
+    table = markdown_table(summaries)
+    header = _header(command, count, osqp_count, time.perf_counter() - t0)
+    notes = _excursions(summaries)
+    text = "\n".join([*header, "", table, "", notes, "", *target_lines(summaries), ""])
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "benchmark.md").write_text(text)
+    record = {
+        "command": command,
+        "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "machine": _machine(),
+        "git": _git_version(),
+        "cases_per_arm_and_set": count,
+        "osqp_cases_per_arm_and_set": osqp_count,
+        "seconds": round(time.perf_counter() - t0, 1),
+        "criteria": {
+            "position_tolerance_m": POSITION_TOLERANCE,
+            "orientation_tolerance_rad": ORIENTATION_TOLERANCE,
+            "max_step": MAX_STEP,
+            "limit_tolerance": LIMIT_TOLERANCE,
+        },
+        "summary": [asdict(s) for s in summaries],
+        "failures": _FAILURES,
+    }
+    rows = ",\n  ".join(
+        json.dumps(
+            {"arm": f.arm, "set": f.set, "case": f.case, "column": f.column}
+            | _rounded(asdict(f.result))
+        )
+        for f in failures
+    )
+    text_json = json.dumps(record, indent=1).replace(json.dumps(_FAILURES), f"[\n  {rows}\n ]")
+    (out / "benchmark.json").write_text(text_json + "\n")
+    print(text)
+    return table
+
+
+_FAILURES = "<one line per failed case>"
+
+
+def _rounded(fields: dict) -> dict:
+    """Floats to 4 significant digits: the JSON's failure list stays small and readable."""
+    return {k: float(f"{v:.4g}") if isinstance(v, float) else v for k, v in fields.items()}
+
+
+def _progress(message: str, t0: float) -> None:
+    print(f"[bench plan {time.perf_counter() - t0:7.1f} s] {message}", file=sys.stderr, flush=True)
+
+
+# --- output -----------------------------------------------------------------------------------
+
+TABLE_COLUMNS = (
+    "arm",
+    "set",
+    "planner",
+    "success",
+    "false success",
+    "outside limits",
+    "dev. median (mm)",
+    "dev. p90 (mm)",
+    "dev. median (rad)",
+    "dev. p90 (rad)",
+    "ms / case",
+    "rows / case",
+    "time / mink",
+)
+"""The header of the markdown table."""
+
+
+def markdown_table(summaries: Sequence[ColumnSummary]) -> str:
+    """One line per arm, set and planner."""
+    return _table.markdown_table(TABLE_COLUMNS, (_cells(s) for s in summaries))
+
+
+def _cells(s: ColumnSummary) -> list[str]:
+    return [
+        s.arm,
+        s.set,
+        s.column,
+        f"{s.success}/{s.cases} ({100.0 * s.success_rate:.0f}%)",
+        "—" if s.column == BASELINE else str(s.false_claims),
+        str(s.outside_limits),
+        f"{s.deviation_mm_median:.3g}",
+        f"{s.deviation_mm_p90:.3g}",
+        f"{s.deviation_rad_median:.3g}",
+        f"{s.deviation_rad_p90:.3g}",
+        f"{s.ms_median:.1f}",
+        f"{s.rows_median:.0f}",
+        "1" if s.column == BASELINE else f"{s.time_ratio:.2f}",
+    ]
+
+
+def _excursions(summaries: Sequence[ColumnSummary]) -> str:
+    """A sentence: each planner's largest excursion outside the limits over every case."""
+    worst: dict[str, float] = {}
+    for s in summaries:
+        if s.column in COLUMNS:
+            worst[s.column] = max(worst.get(s.column, 0.0), s.max_limit_violation)
+    parts = ", ".join(f"{c} {v:.3g}" for c, v in worst.items())
+    return (
+        f"Largest excursion of a row outside the limits over all cases (rad or m): {parts}. "
+        "mink's ConfigurationLimit is a QP constraint, met to the solver's tolerance only "
+        "(and mink's own check_limits tolerates 1e-6)."
+    )
+
+
+def target_lines(summaries: Sequence[ColumnSummary]) -> list[str]:
+    """The issue's targets for the ``qp`` columns, met or missed, with the numbers."""
+    columns = (
+        "arm",
+        "set",
+        "planner",
+        "success >= 99%",
+        "0 outside limits",
+        "0 false success",
+        "deviation",
+        "time <= 0.5x mink",
+    )
+    rows = []
+
+    def mark(ok: bool, text: str) -> str:
+        return f"{'met' if ok else 'MISSED'} ({text})"
+
+    for s in summaries:
+        if s.column not in ("qp (daqp)", "qp (osqp)"):
+            continue
+        if s.set == "local":
+            dev_ok = s.deviation_mm_median <= 0.5 and s.deviation_mm_p90 <= 2.0
+            dev = f"median {s.deviation_mm_median:.3g} <= 0.5 mm, p90 {s.deviation_mm_p90:.3g} <= 2"
+        else:
+            dev_ok = s.deviation_mm_median <= 10.0
+            dev = f"median {s.deviation_mm_median:.3g} <= 10 mm"
+        cells = [
+            s.arm,
+            s.set,
+            s.column,
+            mark(s.success_rate >= 0.99, f"{100.0 * s.success_rate:.0f}%"),
+            mark(s.outside_limits == 0, str(s.outside_limits)),
+            mark(s.false_claims == 0, str(s.false_claims)),
+            mark(dev_ok, dev),
+            mark(s.time_ratio <= 0.5, f"{s.time_ratio:.2f}x"),
+        ]
+        rows.append(cells)
+    table = _table.markdown_table(columns, rows, text_columns=len(columns))
+    return ["## Targets (qp columns)", "", *table.splitlines()]
+
+
+def _header(command: str, count: int, osqp_count: int, seconds: float) -> list[str]:
+    m = _machine()
+    versions = ", ".join(f"{k} {v}" for k, v in m["versions"].items())
+    osqp = (
+        f"; qp (osqp) on the first {osqp_count} of them (about 1 ms an OSQP solve)"
+        if osqp_count < count
+        else ""
+    )
+    return [
+        "# Planner benchmark",
+        "",
+        f"`{command}` — {datetime.now(timezone.utc):%Y-%m-%d}, {m['cpu']}, {versions}; "
+        f"{seconds / 60.0:.1f} min.",
+        "",
+        f"{count} cases per arm and set{osqp}. `global`: q_start and another configuration "
+        "uniform inside the limits (5% margins), goal = FK of the other; `local`: goal = FK of "
+        "clip(q_start + U(-0.5, 0.5) per joint). Success by FK from the rows: final error "
+        "<= 1e-4 m and <= 1e-3 rad, every row inside the limits (1e-9), no joint moving more than "
+        "0.1 between rows. *false success*: res.success True but the FK check fails. *dev.*: a "
+        "case's largest distance of a row from the screw path, median and p90 over all cases. "
+        "*time / mink*: median over the cases of the time ratio to the stock mink loop. The stock "
+        "mink loop: FrameTask (costs 1, 1), ConfigurationLimit, VelocityLimit from the robot's "
+        "speeds with dt = 0.1 / max speed (the planner's per-row step bound), 100 ScLERP targets "
+        "then 100 steps at the goal, one solve_ik (daqp, damping 1e-6) each, no repair.",
+    ]
+
+
+def _git_version() -> str:
+    """``git describe --always --dirty`` of the working tree, or ``"unknown"``."""
+    try:
+        out = subprocess.run(
+            ["git", "describe", "--always", "--dirty"],
+            cwd=Path(__file__).parent,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip()
+
+
+def _machine() -> dict:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    versions = {}
+    for package in ("numpy", "mujoco", "mink", "qpsolvers", "daqp", "osqp"):
+        try:
+            versions[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            versions[package] = "not installed"
+    return {
+        "cpu": f"{cpu} ({os.cpu_count()} cores)",
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "versions": versions,
+    }

@@ -1,0 +1,130 @@
+"""The stock mink loop: the baseline the ``qp`` planner is measured against.
+
+What a mink user writes without this package: a :class:`mink.FrameTask` on the end-effector site,
+the ScLERP poses ``T(tau_k) = sclerp(T_start, T_goal, k / targets)``, k = 1..targets, as its
+targets one after another, then ``settle`` more steps at ``T_goal``; one :func:`mink.solve_ik`
+and one ``integrate_inplace`` per target, with :class:`mink.ConfigurationLimit` as a hard
+constraint and no repair of any kind. A QP that has no solution ends the loop early.
+
+Every row also obeys the ``qp`` planner's per-row step bound: :class:`mink.VelocityLimit` with the
+robot's speeds ``v_i`` and ``dt = max_step / max(v)`` bounds joint i's displacement per step by
+``max_step * v_i / max(v)``, exactly the planner's box. (ConfigurationLimit bounds the displacement
+by 0.95 of the distance left to a limit, whatever ``dt``.) Joints of the model that are not the
+robot's (a door hinge, say) are frozen by an equality constraint.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import NamedTuple
+
+import mink
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ...geometry.screw import ScrewMotion
+from ...robot.robot import Robot
+
+TARGETS = 100
+"""ScLERP targets of the stock loop, evenly spaced in tau."""
+
+SETTLE = 100
+"""Steps at the goal after the last ScLERP target."""
+
+MAX_STEP = 0.1
+"""The largest displacement of the fastest joint per step (rad or m), as the planner's default."""
+
+DAMPING = 1e-6
+"""Levenberg-Marquardt damping of every solve."""
+
+
+class StockPath(NamedTuple):
+    """The rows of one run of the stock loop.
+
+    Attributes:
+        q: (N, n) robot joint values after each step; ``q[0]`` is ``q_start``.
+        seconds: Wall-clock time of the loop, setup included.
+        solves: The ``solve_ik`` calls made.
+        failed: True if a QP had no solution and the loop ended early.
+        qpos: The model's full ``qpos`` after the last step (joints of the scene included).
+    """
+
+    q: NDArray[np.float64]
+    seconds: float
+    solves: int
+    failed: bool
+    qpos: NDArray[np.float64]
+
+
+def stock_mink_path(
+    robot: Robot,
+    q_start: ArrayLike,
+    T_goal: ArrayLike,
+    *,
+    solver: str = "daqp",
+    targets: int = TARGETS,
+    settle: int = SETTLE,
+    max_step: float = MAX_STEP,
+    velocity_limit: bool = True,
+    damping: float = DAMPING,
+) -> StockPath:
+    """Run the stock mink loop from ``q_start`` toward ``T_goal`` (see the module docstring).
+
+    Args:
+        robot: The arm; the loop solves on ``robot.model`` with a fresh :class:`mink.Configuration`.
+        q_start: The start configuration (n,).
+        T_goal: The goal pose ``T_world_ee`` (4x4).
+        solver: The qpsolvers backend of :func:`mink.solve_ik`.
+        targets: ScLERP targets, tau = 1/targets ... 1.
+        settle: Further steps with the target at ``T_goal``.
+        max_step: The fastest joint's largest displacement per step (rad or m).
+        velocity_limit: Whether to add the :class:`mink.VelocityLimit` that bounds each step.
+        damping: Levenberg-Marquardt damping of each solve.
+
+    Returns:
+        The rows, one per step after ``q_start``, and the time taken.
+    """
+    t0 = time.perf_counter()
+    q0 = robot.check_q(q_start, "q_start")
+    model = robot.model
+    speeds = np.asarray(robot.velocity_limits, dtype=float)
+    dt = max_step / float(speeds.max())
+
+    configuration = mink.Configuration(model)
+    qpos = model.qpos0.copy()
+    qpos[robot.qpos_adr] = q0
+    configuration.update(qpos)
+    task = mink.FrameTask(robot.ee_site, "site", position_cost=1.0, orientation_cost=1.0)
+    limits: list[mink.Limit] = [mink.ConfigurationLimit(model)]
+    if velocity_limit:
+        limits.append(
+            mink.VelocityLimit(model, dict(zip(robot.names, speeds.tolist(), strict=True)))
+        )
+    others = sorted(set(range(model.nv)) - {int(i) for i in robot.dof_adr})
+    constraints = [mink.DofFreezingTask(model, others)] if others else []
+
+    motion = ScrewMotion.between(robot.fk(q0), T_goal)
+    taus = np.concatenate([np.arange(1, targets + 1) / targets, np.ones(settle)])
+    poses = motion.at(taus)
+    rows = [q0.copy()]
+    solves, failed = 0, False
+    for T in poses:
+        solves += 1
+        task.set_target(mink.SE3.from_matrix(T))
+        try:
+            v = mink.solve_ik(
+                configuration,
+                [task],
+                dt,
+                solver=solver,
+                damping=damping,
+                limits=limits,
+                constraints=constraints,
+            )
+        except mink.NoSolutionFound:
+            failed = True
+            break
+        configuration.integrate_inplace(v, dt)
+        rows.append(configuration.q[robot.qpos_adr].copy())
+    seconds = time.perf_counter() - t0
+    return StockPath(np.array(rows), seconds, solves, failed, configuration.q.copy())

@@ -1,0 +1,541 @@
+"""The ``sclerp-qp`` command.
+
+Every subcommand turns the package's input errors into one line on stderr and exit code 2; slow
+steps report their progress on stderr, results go to stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import threading
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import NoReturn
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from .. import __version__
+from ..errors import (
+    InvalidInputError,
+    InvalidQuaternionError,
+    InvalidRobotError,
+    SclerpQPError,
+    UnknownChoiceError,
+)
+
+QUATERNION_TOLERANCE = 1e-3
+"""A goal quaternion whose norm is within this of 1 is normalised; any other is refused."""
+
+SCREW_FILES = (".json", ".toml")
+MODEL_FILES = (".xml", ".mjcf", ".urdf")
+SCREW_KEYS = (
+    "axes",
+    "points",
+    "home",
+    "lower",
+    "upper",
+    "joint_types",
+    "names",
+    "velocity_limits",
+    "link_radius",
+    "model_name",
+)
+"""The keys of a screw-description file: the keywords of :meth:`Robot.from_screws`."""
+SCREW_REQUIRED = ("axes", "points", "home", "lower", "upper")
+
+FOLDER_POLICY = (
+    "An existing folder is written into (files of the same name are replaced, nothing is "
+    "deleted) if it is empty or holds an earlier sclerp-qp output; any other non-empty folder "
+    "is refused unless --force is given."
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+@contextmanager
+def stage(message: str) -> Iterator[None]:
+    """Show ``message`` on stderr while the block runs, then the time it took.
+
+    On a terminal the elapsed time ticks every half second; otherwise one line before and one
+    after.
+    """
+    t0 = time.perf_counter()
+    tty = sys.stderr.isatty()
+    done = threading.Event()
+
+    def tick() -> None:
+        while not done.wait(0.5):
+            print(f"\r  {message} ... {time.perf_counter() - t0:.1f} s", end="", file=sys.stderr)
+
+    print(f"  {message} ...", end="" if tty else "\n", file=sys.stderr, flush=True)
+    ticker = threading.Thread(target=tick, daemon=True) if tty else None
+    if ticker:
+        ticker.start()
+    try:
+        yield
+    finally:
+        done.set()
+        if ticker:
+            ticker.join()
+        seconds = time.perf_counter() - t0
+        lead = f"\r  {message} ... " if tty else "  "
+        print(f"{lead}done in {seconds:.1f} s", file=sys.stderr, flush=True)
+
+
+def _note(message: str) -> None:
+    print(f"sclerp-qp: {message}", file=sys.stderr)
+
+
+# --- parsing command-line values ---------------------------------------------------------------
+
+
+def _numbers(text: str, what: str) -> NDArray[np.float64]:
+    parts = [p for p in text.replace(",", " ").split() if p]
+    try:
+        values = np.array([float(p) for p in parts])
+    except ValueError:
+        raise InvalidInputError(f"{what} must be comma-separated numbers, got {text!r}") from None
+    if not np.all(np.isfinite(values)):
+        raise InvalidInputError(f"{what} contains NaN or inf: {text!r}")
+    return values
+
+
+def parse_goal(text: str, index: int = 1) -> NDArray[np.float64]:
+    """A goal ``x,y,z,qw,qx,qy,qz`` (metres; scalar-first quaternion) as a 4x4 pose.
+
+    A quaternion whose norm is within :data:`QUATERNION_TOLERANCE` of 1 is normalised; any other
+    is refused (a typo is likelier than a meant scale).
+
+    Raises:
+        InvalidInputError: If there are not 7 numbers.
+        InvalidQuaternionError: If the quaternion is not unit.
+    """
+    values = _numbers(text, f"--goal {index}")
+    if values.shape != (7,):
+        raise InvalidInputError(
+            f"--goal {index} must be 7 numbers x,y,z,qw,qx,qy,qz, got {len(values)}: {text!r}"
+        )
+    quat = values[3:]
+    norm = float(np.linalg.norm(quat))
+    if abs(norm - 1.0) > QUATERNION_TOLERANCE:
+        raise InvalidQuaternionError(
+            f"--goal {index}: quaternion (qw, qx, qy, qz) = {tuple(quat.tolist())} has norm "
+            f"{norm:.6g}; give a unit quaternion (norm 1 within {QUATERNION_TOLERANCE:g})"
+        )
+    R = np.empty(9)
+    mujoco.mju_quat2Mat(R, quat / norm)
+    T = np.eye(4)
+    T[:3, :3] = R.reshape(3, 3)
+    T[:3, 3] = values[:3]
+    return T
+
+
+_OBSTACLE_FORMS = {
+    "sphere": ("x,y,z,r", 4),
+    "box": ("x,y,z,hx,hy,hz", 6),
+    "capsule": ("x0,y0,z0,x1,y1,z1,r", 7),
+}
+
+
+def parse_obstacle(text: str, index: int = 1):
+    """An obstacle ``sphere:x,y,z,r``, ``box:x,y,z,hx,hy,hz`` or ``capsule:x0,..,z1,r`` (m).
+
+    Raises:
+        UnknownChoiceError: For a kind other than sphere, box, capsule.
+        InvalidInputError: For the wrong count of numbers.
+        InvalidObstacleError: For a non-positive size.
+    """
+    from ..robot.obstacles import Box, Capsule, Sphere
+
+    kind, _, numbers = text.partition(":")
+    kind = kind.strip().lower()
+    if kind not in _OBSTACLE_FORMS:
+        raise UnknownChoiceError(f"--obstacle {index} kind", kind, _OBSTACLE_FORMS)
+    form, count = _OBSTACLE_FORMS[kind]
+    v = _numbers(numbers, f"--obstacle {index}")
+    if v.shape != (count,):
+        raise InvalidInputError(
+            f"--obstacle {index} must be {kind}:{form} ({count} numbers), got {len(v)}: {text!r}"
+        )
+    name = f"obstacle{index}"
+    if kind == "sphere":
+        return Sphere(v[:3], v[3], name=name)
+    if kind == "box":
+        return Box(v[:3], v[3:], name=name)
+    return Capsule(v[:3], v[3:6], v[6], name=name)
+
+
+def parse_start(text: str, n: int) -> NDArray[np.float64]:
+    """The start configuration ``q1,q2,...`` (rad or m) of an ``n``-joint robot."""
+    q = _numbers(text, "--start")
+    if q.shape != (n,):
+        raise InvalidInputError(f"--start must have {n} joint values for this robot, got {len(q)}")
+    return q
+
+
+def load_robot(spec: str, ee_site: str | None = None):
+    """A robot from a bundled name, a screw-description file, or an MJCF/URDF model file.
+
+    Args:
+        spec: A bundled name (:data:`sclerp_qp.robots.BUNDLED`), a ``.json`` or ``.toml`` file
+            whose keys are the keywords of :meth:`Robot.from_screws` (``home`` a 4x4 list), or an
+            ``.xml``/``.mjcf``/``.urdf`` file.
+        ee_site: The end-effector site of a model file (required there, unused otherwise).
+
+    Raises:
+        UnknownChoiceError: An unknown bundled name that is no file either (lists the names).
+        InvalidRobotError: A missing or unreadable file, unknown or missing keys, a bad model.
+    """
+    from ..robot import bundled as robots
+    from ..robot.robot import Robot
+
+    path = Path(spec)
+    if spec in robots.BUNDLED:
+        if ee_site not in (None, "ee"):
+            raise InvalidInputError(f"--ee applies to a model file; bundled {spec!r} uses 'ee'")
+        return robots.get(spec)
+    suffix = path.suffix.lower()
+    formats = ", ".join(SCREW_FILES + MODEL_FILES)
+    if not suffix:
+        err = UnknownChoiceError("robot", spec, robots.BUNDLED)
+        raise InvalidRobotError(f"{err}; or give a robot file ({formats})")
+    if suffix not in SCREW_FILES + MODEL_FILES:
+        raise InvalidRobotError(f"robot file {spec!r}: unknown format {suffix!r}; valid: {formats}")
+    if not path.is_file():
+        raise InvalidRobotError(f"robot file {spec!r} does not exist")
+    if suffix in MODEL_FILES:
+        if not ee_site:
+            raise InvalidInputError(f"--ee SITE is required with the model file {spec!r}")
+        return Robot.from_mjcf(path, ee_site)
+    keys = _read_screw_file(path)
+    unknown = sorted(set(keys) - set(SCREW_KEYS))
+    if unknown:
+        raise UnknownChoiceError(f"key in {path.name}", unknown[0], SCREW_KEYS)
+    missing = [k for k in SCREW_REQUIRED if k not in keys]
+    if missing:
+        raise InvalidRobotError(f"{path.name} lacks the key(s) {', '.join(missing)}")
+    return Robot.from_screws(**keys)
+
+
+def _read_screw_file(path: Path) -> dict:
+    text = path.read_text()
+    try:
+        if path.suffix.lower() == ".json":
+            data = json.loads(text)
+        else:
+            try:
+                import tomllib
+            except ModuleNotFoundError:  # Python 3.10
+                raise InvalidRobotError(
+                    f"{path.name}: TOML needs Python 3.11 or newer; use a .json file"
+                ) from None
+            data = tomllib.loads(text)
+    except ValueError as exc:  # json.JSONDecodeError and tomllib.TOMLDecodeError
+        raise InvalidRobotError(f"{path.name} is not valid {path.suffix[1:]}: {exc}") from None
+    if not isinstance(data, dict):
+        raise InvalidRobotError(f"{path.name} must hold a table (object) of from_screws keywords")
+    return data
+
+
+def _methods(choice: str) -> tuple[str, ...]:
+    return ("pinv", "qp") if choice == "both" else (choice,)
+
+
+# --- subcommands -------------------------------------------------------------------------------
+
+
+def _door(args: argparse.Namespace) -> int:
+    from .door import SEED_DOOR_ANGLE, default_scene, door_playback, hinge_task, run_door, seed_task
+
+    if args.door_angle is not None and args.task != "hinge":
+        raise InvalidInputError("--door-angle applies to --task hinge (the seed's angle is fixed)")
+    if args.task == "hinge":
+        angle = SEED_DOOR_ANGLE if args.door_angle is None else math.radians(args.door_angle)
+        task = hinge_task(angle)
+    else:
+        task = seed_task()
+    report = run_door(
+        args.out, _methods(args.method), task, render=args.render, force=args.force, progress=stage
+    )
+    print(f"{task.name} door task: {', '.join(task.move_names)} from q = 0 (Baxter)")
+    print(report.table())
+    gaps = {m: report.max_gap(m) for m in report.results}
+    print(
+        "largest hand-to-handle gap, door fitted to each row in MuJoCo: "
+        + ", ".join(f"{m} {1e3 * g:.3f} mm" for m, g in gaps.items())
+    )
+    if report.render_note:
+        _note(report.render_note)
+    print(f"wrote {len(report.files)} files to {report.out_dir}")
+    if args.view:
+        from .render import RenderUnavailable, view
+
+        method = "qp" if "qp" in report.results else next(iter(report.results))
+        scene = default_scene()
+        try:
+            view(scene.model, door_playback(scene, task, report.results[method]))
+        except RenderUnavailable as exc:
+            _note(f"--view: {exc}")
+    return 0
+
+
+def _plan(args: argparse.Namespace) -> int:
+    from ..planning.planner import plan_sequence
+    from .output import format_table, prepare_out_dir, write_figures, write_paths, write_summary
+
+    robot = load_robot(args.robot, args.ee)
+    q_start = parse_start(args.start, robot.n)
+    goals = [parse_goal(g, i) for i, g in enumerate(args.goal, start=1)]
+    obstacles = [parse_obstacle(o, i) for i, o in enumerate(args.obstacle or [], start=1)]
+    if args.scene_obstacles:
+        obstacles.append("scene")
+    options = {"obstacles": tuple(obstacles), "clearance": args.clearance} if obstacles else {}
+    moves = tuple(f"goal{i}" for i in range(1, len(goals) + 1))
+    out = prepare_out_dir(args.out, args.force)
+    results = {}
+    for method in _methods(args.method):
+        with stage(f"planning {len(goals)} goal(s) with {method}"):
+            plans = plan_sequence(robot, q_start, goals, method=method, **options)
+            results[method] = tuple(plans)
+    with stage("writing CSVs and figures"):
+        summaries = write_paths(out, robot.names, moves, results)
+        files = [out / s.csv for s in summaries]
+        files += write_figures(out, robot, moves, results, Path(args.robot).stem)
+    note = ""
+    qpos = {m: _robot_qpos(robot, plans) for m, plans in results.items()}
+    if args.render:
+        from .render import RenderUnavailable, render_motion
+
+        try:
+            with stage("rendering"):
+                for method, plans in results.items():
+                    ends = np.cumsum([p.rows for p in plans]) - 1
+                    keys, labels = [0, *ends.tolist()], ["start", *moves]
+                    files += render_motion(robot.model, qpos[method], keys, labels, out / method)
+        except RenderUnavailable as exc:
+            note = f"renders skipped: {exc}"
+    files.append(
+        write_summary(
+            out,
+            summaries,
+            robot=args.robot,
+            joints=list(robot.names),
+            q_start=q_start.tolist(),
+            goals={m: T.round(12).tolist() for m, T in zip(moves, goals, strict=True)},
+            render_note=note,
+        )
+    )
+    print(format_table(summaries))
+    if note:
+        _note(note)
+    print(f"wrote {len(files)} files to {out}")
+    if args.view:
+        from .render import RenderUnavailable, view
+
+        try:
+            view(robot.model, next(iter(qpos.values())))
+        except RenderUnavailable as exc:
+            _note(f"--view: {exc}")
+    return 0
+
+
+def _robot_qpos(robot, plans) -> NDArray[np.float64]:
+    q = np.vstack([p.q for p in plans])
+    qpos = np.tile(robot.model.qpos0, (len(q), 1))
+    qpos[:, robot.qpos_adr] = q
+    return qpos
+
+
+def _bench_screw(args: argparse.Namespace) -> int:
+    from .bench import screw
+
+    screw.run(out_dir=args.out, quick=args.quick)
+    return 0
+
+
+def _bench_plan(args: argparse.Namespace) -> int:
+    from .bench import plan
+
+    plan.run(out_dir=args.out, cases=args.cases, quick=args.quick)
+    return 0
+
+
+def _bench_obstacles(args: argparse.Namespace) -> int:
+    from .bench import obstacles
+
+    obstacles.run(out_dir=args.out, cases=args.cases, quick=args.quick)
+    return 0
+
+
+def _add_output_options(p: argparse.ArgumentParser, default: str) -> None:
+    p.add_argument(
+        "--out", default=default, metavar="DIR", help=f"output folder (default: {default})"
+    )
+    p.add_argument(
+        "--method",
+        choices=("qp", "pinv", "both"),
+        default="both",
+        help="step solver: the QP with hard joint limits, the seed's pseudo-inverse, or both "
+        "(default: both)",
+    )
+    p.add_argument(
+        "--render",
+        action="store_true",
+        help="also write MuJoCo images at key frames and a GIF per method (needs OpenGL; "
+        "without a display run with MUJOCO_GL=egl); skipped with a message where unavailable",
+    )
+    p.add_argument(
+        "--view", action="store_true", help="play the motion in MuJoCo's viewer (needs a display)"
+    )
+    p.add_argument(
+        "--force", action="store_true", help="write into a non-empty folder of other files"
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``sclerp-qp`` with all its subcommands."""
+    parser = _Parser(
+        prog="sclerp-qp",
+        description="ScLERP path planning for robot arms, each step a QP with hard joint limits.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    door = sub.add_parser(
+        "door",
+        help="the seed paper's Baxter door task: approach, twist the knob, open",
+        description="Plan the door task from q = 0 with pinv and/or qp; print a table and write "
+        "DIR/<method>/<move>.csv (joint values in rad, then the end effector's x y z qw qx qy "
+        "qz), DIR/<method>/path.png and joints.png, DIR/comparison.png and DIR/summary.json. "
+        + FOLDER_POLICY,
+    )
+    _add_output_options(door, "results/door")
+    door.add_argument(
+        "--task",
+        choices=("seed", "hinge"),
+        default="seed",
+        help="seed: the paper's poses exactly; hinge: the handle on the hinged leaf of "
+        "scenes/baxter_door.xml, so the hand turns with the door (default: seed)",
+    )
+    door.add_argument(
+        "--door-angle",
+        type=float,
+        metavar="DEG",
+        help="how far the door opens, degrees (--task hinge only; default 22.5)",
+    )
+    door.set_defaults(func=_door)
+
+    plan = sub.add_parser(
+        "plan",
+        help="plan a bundled arm or your own robot through one or more goal poses",
+        description="Plan from --start through each --goal in turn (each move starts where the "
+        "last ended). Same outputs as 'door', the moves named goal1, goal2, ... " + FOLDER_POLICY,
+    )
+    plan.add_argument(
+        "--robot",
+        required=True,
+        metavar="NAME|FILE",
+        help="a bundled arm (baxter, panda, scara, ur5e), a screw description (.json; .toml "
+        "on Python 3.11+) whose keys are the Robot.from_screws keywords (axes, points, home as a "
+        "4x4 list, lower, upper; optional joint_types, names, velocity_limits), or a model file "
+        "(.xml/.mjcf MJCF, .urdf; needs --ee)",
+    )
+    plan.add_argument("--ee", metavar="SITE", help="end-effector site (or body) of a model file")
+    plan.add_argument(
+        "--start", required=True, metavar="Q1,Q2,...", help="start joint values (rad or m)"
+    )
+    plan.add_argument(
+        "--goal",
+        required=True,
+        action="append",
+        metavar="X,Y,Z,QW,QX,QY,QZ",
+        help="a goal pose: position (m) and scalar-first unit quaternion; repeat for a sequence. "
+        f"A quaternion of norm 1 within {QUATERNION_TOLERANCE:g} is normalised, any other is "
+        "refused. Write --goal=-0.1,... when the first number is negative",
+    )
+    plan.add_argument(
+        "--obstacle",
+        action="append",
+        metavar="KIND:NUMBERS",
+        help="a static obstacle in the base frame (m): sphere:x,y,z,r, box:x,y,z,hx,hy,hz "
+        "(half sizes) or capsule:x0,y0,z0,x1,y1,z1,r; repeat for several. The qp method keeps "
+        "--clearance from each; every method's path is checked against them",
+    )
+    plan.add_argument(
+        "--scene-obstacles",
+        action="store_true",
+        help="also avoid the static geoms of the model file (e.g. a door leaf, a table)",
+    )
+    plan.add_argument(
+        "--clearance", type=float, default=0.01, metavar="M", help="clearance (m, default 0.01)"
+    )
+    _add_output_options(plan, "results/plan")
+    plan.set_defaults(func=_plan)
+
+    bench = sub.add_parser("bench", help="run a benchmark and write its table to results/")
+    bench_sub = bench.add_subparsers(dest="bench", metavar="WHAT", required=True)
+    b_screw = bench_sub.add_parser("screw", help="ScLERP poses per second against mink")
+    b_screw.add_argument("--out", default="results", help="output folder (default: results)")
+    b_screw.add_argument("--quick", action="store_true", help="fewer repetitions")
+    b_screw.set_defaults(func=_bench_screw)
+    b_plan = bench_sub.add_parser("plan", help="pinv, qp and a stock mink loop on random cases")
+    b_plan.add_argument("--out", default="results", help="output folder (default: results)")
+    b_plan.add_argument("--cases", type=int, default=100, help="cases per arm and set")
+    b_plan.add_argument("--quick", action="store_true", help="a few cases, for a smoke test")
+    b_plan.set_defaults(func=_bench_plan)
+    b_obst = bench_sub.add_parser(
+        "obstacles", help="random local moves with a ball in the way: pinv, qp, qp avoiding"
+    )
+    b_obst.add_argument("--out", default="results", help="output folder (default: results)")
+    b_obst.add_argument("--cases", type=int, default=40, help="random cases per arm")
+    b_obst.add_argument("--quick", action="store_true", help="a few cases, for a smoke test")
+    b_obst.set_defaults(func=_bench_obstacles)
+    scenes = sub.add_parser("scenes", help="regenerate the MJCF files in scenes/ from code")
+    scenes.add_argument(
+        "--check", action="store_true", help="only compare; exit 1 if a committed file differs"
+    )
+    scenes.set_defaults(func=_scenes)
+    return parser
+
+
+def _scenes(args: argparse.Namespace) -> int:
+    from .scenes import main as scenes_main
+
+    return scenes_main(["--check"] if args.check else [])
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``sclerp-qp`` with ``argv`` (default: ``sys.argv[1:]``) and return the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "func", None) is None:
+        parser.print_help()
+        return 0
+    try:
+        return int(args.func(args))
+    except SclerpQPError as exc:
+        print(f"sclerp-qp: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"sclerp-qp: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("sclerp-qp: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

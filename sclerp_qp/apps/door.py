@@ -1,0 +1,497 @@
+"""The door-opening task of the seed paper, and a physically consistent hinged-door variant.
+
+Three moves from the neutral configuration ``q = 0`` (home pose ``gst0``), each starting where the
+last ended: ``approach`` (to the handle), ``twist`` (turn the knob a quarter turn about the
+approach axis) and ``open`` (pull the door open).
+
+:func:`seed_task` gives the seed's poses exactly. Its ``g_open`` keeps the hand's orientation fixed
+and its position lies on no circle about a hinge through the handle, so no real door allows it.
+:func:`hinge_task` reads the door of ``scenes/baxter_door.xml`` instead: the goals are the
+handle's pose after the knob turns and after the leaf turns by ``door_angle`` about its vertical
+hinge, so the hand turns with the door and the ``open`` move's screw is a pure rotation about the
+hinge axis. :class:`DoorScene` plays a path back in that scene with the leaf and knob angles fitted
+to each row and measures how far the hand is from the handle.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from contextlib import AbstractContextManager, nullcontext
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import InvalidInputError, UnknownChoiceError
+from ..geometry.dualquat import rotation_angle
+from ..planning.planner import plan_sequence
+from ..planning.result import PlanResult
+from ..robot import bundled as robots
+from ..robot.bundled import BAXTER
+from .output import (
+    MoveSummary,
+    format_table,
+    prepare_out_dir,
+    write_figures,
+    write_paths,
+    write_summary,
+)
+from .render import RenderUnavailable, render_motion
+from .scenes import scene_path
+
+L_REACH = BAXTER.reach
+"""The seed's L = l2 + l3 + l5 + l8 (m): the hand's horizontal reach at the home pose."""
+HAND_HEIGHT = BAXTER.wrist_height
+"""The seed's l1 - l4 - l6 (m): the hand's height at the home pose, and the handle's."""
+
+SEED_DOOR_ANGLE = math.radians(22.5)
+"""The seed's door angle (its text also says pi/4; its g_open matches neither exactly)."""
+SEED_KNOB_ANGLE = math.pi / 2
+"""The seed's knob turn (rad) on ``knob_hinge``, whose axis is the door normal pointing at the
+robot (-y): it turns the hand by -90 degrees about its approach axis (y), to the seed's g_twist."""
+
+MOVES = ("approach", "twist", "open")
+TASKS = ("seed", "hinge")
+METHODS = ("pinv", "qp")
+
+HINGE_JOINT = "door_hinge"
+KNOB_JOINT = "knob_hinge"
+HANDLE_SITE = "handle"
+
+
+class Move(NamedTuple):
+    """One move of a task: a name and the end-effector goal pose ``T_world_ee`` (4x4, metres)."""
+
+    name: str
+    T_goal: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class DoorTask:
+    """The door task as data.
+
+    Attributes:
+        name: ``"seed"`` or ``"hinge"``.
+        moves: The moves in order, each starting where the last ended.
+        q_start: The start configuration (the neutral one, all zeros).
+        door_angle: The leaf's final angle about its hinge (rad).
+        knob_angle: The knob's turn on ``knob_hinge`` (rad).
+    """
+
+    name: str
+    moves: tuple[Move, ...]
+    q_start: NDArray[np.float64] = field(default_factory=lambda: np.zeros(7))
+    door_angle: float = SEED_DOOR_ANGLE
+    knob_angle: float = SEED_KNOB_ANGLE
+
+    @property
+    def move_names(self) -> tuple[str, ...]:
+        """The names of the moves."""
+        return tuple(m.name for m in self.moves)
+
+    @property
+    def goals(self) -> tuple[NDArray[np.float64], ...]:
+        """The goal poses of the moves."""
+        return tuple(m.T_goal for m in self.moves)
+
+
+def _pose(R: NDArray, p: Sequence[float]) -> NDArray[np.float64]:
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = p
+    return T
+
+
+def home_pose() -> NDArray[np.float64]:
+    """The seed's ``gst0``: R = Rz(-pi/4), p = (L c, L c, l1 - l4 - l6) with c = cos(pi/4)."""
+    c = math.cos(math.pi / 4)
+    R = np.array([[c, c, 0.0], [-c, c, 0.0], [0.0, 0.0, 1.0]])
+    return _pose(R, (L_REACH * c, L_REACH * c, HAND_HEIGHT))
+
+
+def seed_task() -> DoorTask:
+    """The seed paper's three goals, exactly as it gives them (converted to metres).
+
+    ``g_handle``: R = I, p = (0, L - 0.3, l1 - l4 - l6); ``g_twist``: R = Ry(-pi/2), same p;
+    ``g_open``: R as ``g_twist``, p = ((L - 0.4) cos 3pi/8, (L - 0.4) sin 3pi/8, l1 - l4 - l6).
+    """
+    R_twist = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
+    p_handle = (0.0, L_REACH - 0.3, HAND_HEIGHT)
+    r_open = L_REACH - 0.4
+    p_open = (r_open * math.cos(3 * math.pi / 8), r_open * math.sin(3 * math.pi / 8), HAND_HEIGHT)
+    return DoorTask(
+        name="seed",
+        moves=(
+            Move("approach", _pose(np.eye(3), p_handle)),
+            Move("twist", _pose(R_twist, p_handle)),
+            Move("open", _pose(R_twist, p_open)),
+        ),
+    )
+
+
+def _angle_about(axis: NDArray, R: NDArray) -> float:
+    """The angle of the rotation about ``axis`` closest to ``R`` (max trace of Rot^T R)."""
+    axial = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    return math.atan2(float(axis @ axial), float(np.trace(R) - axis @ R @ axis))
+
+
+class HandleGap(NamedTuple):
+    """How far the hand is from the handle along a move, the door fitted to each row.
+
+    Attributes:
+        position: The largest hand-to-handle distance (m).
+        orientation: The largest angle between the hand's and the handle's frames (rad).
+        row: The row of the largest distance.
+        door_angle: The fitted leaf angle at the last row (rad).
+        knob_angle: The fitted knob turn at the last row (rad).
+    """
+
+    position: float
+    orientation: float
+    row: int
+    door_angle: float
+    knob_angle: float
+
+
+class DoorScene:
+    """``scenes/baxter_door.xml``: the arm, a door leaf on a vertical hinge, a knob and its handle.
+
+    Args:
+        path: The MJCF file.
+        arm_joints: The arm's joint names, in the planner's joint order.
+        ee_site: The arm's end-effector site.
+
+    Attributes:
+        hinge_axis: Unit direction of the leaf's hinge in the world frame.
+        hinge_point: A point of the hinge axis (world frame, m).
+        T_handle: The handle's pose ``T_world_handle`` with the door closed and the knob at rest.
+    """
+
+    def __init__(self, path: str | Path, arm_joints: Sequence[str], ee_site: str) -> None:
+        self.path = Path(path)
+        self.model = mujoco.MjModel.from_xml_path(str(self.path))
+        self.data = mujoco.MjData(self.model)
+        self._arm_adr = np.array([self._qpos_adr(j) for j in arm_joints])
+        self._ee = self._id(mujoco.mjtObj.mjOBJ_SITE, ee_site, "site")
+        self._handle = self._id(mujoco.mjtObj.mjOBJ_SITE, HANDLE_SITE, "site")
+        self._hinge = self._id(mujoco.mjtObj.mjOBJ_JOINT, HINGE_JOINT, "joint")
+        self._knob = self._id(mujoco.mjtObj.mjOBJ_JOINT, KNOB_JOINT, "joint")
+        self._set(np.zeros(len(self._arm_adr)), 0.0, 0.0)
+        self.hinge_axis = self.data.xaxis[self._hinge].copy()
+        self.hinge_point = self.data.xanchor[self._hinge].copy()
+        self.T_handle = self._site_pose(self._handle)
+
+    def _id(self, kind: mujoco.mjtObj, name: str, what: str) -> int:
+        i = mujoco.mj_name2id(self.model, kind, name)
+        if i < 0:
+            names = [
+                mujoco.mj_id2name(self.model, kind, k) for k in range(_count(self.model, kind))
+            ]
+            raise UnknownChoiceError(f"{what} in {self.path.name}", name, [n for n in names if n])
+        return i
+
+    def _qpos_adr(self, joint: str) -> int:
+        return int(self.model.jnt_qposadr[self._id(mujoco.mjtObj.mjOBJ_JOINT, joint, "joint")])
+
+    def _site_pose(self, site: int) -> NDArray[np.float64]:
+        return _pose(self.data.site_xmat[site].reshape(3, 3), self.data.site_xpos[site])
+
+    def _set(self, q_arm: NDArray, door_angle: float, knob_angle: float) -> None:
+        """Set the arm, leaf and knob and run MuJoCo's forward kinematics."""
+        self.data.qpos[:] = self.model.qpos0
+        self.data.qpos[self._arm_adr] = q_arm
+        self.data.qpos[self.model.jnt_qposadr[self._hinge]] = door_angle
+        self.data.qpos[self.model.jnt_qposadr[self._knob]] = knob_angle
+        mujoco.mj_kinematics(self.model, self.data)
+
+    @property
+    def door_range(self) -> tuple[float, float] | None:
+        """The hinge joint's range (rad), or None if it is unlimited."""
+        if not self.model.jnt_limited[self._hinge]:
+            return None
+        lo, hi = self.model.jnt_range[self._hinge]
+        return float(lo), float(hi)
+
+    def handle_pose(self, door_angle: float, knob_angle: float) -> NDArray[np.float64]:
+        """``T_world_handle`` with ``door_hinge`` at ``door_angle`` and ``knob_hinge`` at
+        ``knob_angle`` (rad), by MuJoCo's forward kinematics."""
+        self._set(np.zeros(len(self._arm_adr)), door_angle, knob_angle)
+        return self._site_pose(self._handle)
+
+    def qpos(self, q_arm: NDArray, door_angle: float, knob_angle: float) -> NDArray[np.float64]:
+        """The scene's full ``qpos`` for an arm configuration and a door state."""
+        self._set(q_arm, door_angle, knob_angle)
+        return self.data.qpos.copy()
+
+    def hand_pose(self, q_arm: NDArray) -> NDArray[np.float64]:
+        """``T_world_ee`` of the scene's arm at ``q_arm`` (MuJoCo forward kinematics)."""
+        self._set(q_arm, 0.0, 0.0)
+        return self._site_pose(self._ee)
+
+    def fit_door(self, T_world_ee: NDArray) -> tuple[float, float]:
+        """The leaf and knob angles that bring the handle closest to the hand at ``T_world_ee``.
+
+        The leaf angle puts the handle on the hinge circle nearest the hand's position: with
+        ``r0`` and ``r`` the components of ``p_handle - c`` and ``p_ee - c`` normal to the hinge
+        axis ``a`` (c on the axis), ``phi = atan2(a . (r0 x r), r0 . r)``. The knob turn about the
+        knob axis ``k`` is then the one whose rotation is closest to ``R_ee R_handle^T`` (largest
+        trace of ``Rot(k, kappa)^T R_ee R_handle^T``).
+
+        Returns:
+            ``(door_angle, knob_angle)`` (rad).
+        """
+        a, c = self.hinge_axis, self.hinge_point
+        r0 = self.T_handle[:3, 3] - c
+        r = T_world_ee[:3, 3] - c
+        r0, r = r0 - (r0 @ a) * a, r - (r @ a) * a
+        door = math.atan2(float(a @ np.cross(r0, r)), float(r0 @ r))
+        T0 = self.handle_pose(door, 0.0)
+        k = self.data.xaxis[self._knob]
+        knob = _angle_about(k, T_world_ee[:3, :3] @ T0[:3, :3].T)
+        return door, knob
+
+    def handle_gap(self, q: NDArray) -> HandleGap:
+        """Play the rows ``q`` (N, n) in the scene, fit the door to each, return the worst gap."""
+        gaps, angles = [], []
+        for q_row in np.atleast_2d(q):
+            T_ee = self.hand_pose(q_row)
+            door, knob = self.fit_door(T_ee)
+            T_h = self.handle_pose(door, knob)
+            gaps.append(
+                (
+                    float(np.linalg.norm(T_ee[:3, 3] - T_h[:3, 3])),
+                    float(rotation_angle(T_ee[:3, :3].T @ T_h[:3, :3])),
+                )
+            )
+            angles.append((door, knob))
+        g = np.array(gaps)
+        worst = int(np.argmax(g[:, 0]))
+        return HandleGap(float(g[:, 0].max()), float(g[:, 1].max()), worst, *angles[-1])
+
+
+def _count(model: mujoco.MjModel, kind: mujoco.mjtObj) -> int:
+    return {mujoco.mjtObj.mjOBJ_SITE: model.nsite, mujoco.mjtObj.mjOBJ_JOINT: model.njnt}[kind]
+
+
+def hinge_task(
+    door_angle: float = SEED_DOOR_ANGLE,
+    knob_angle: float = SEED_KNOB_ANGLE,
+    scene: DoorScene | None = None,
+) -> DoorTask:
+    """The physically consistent door: the goals are the handle's poses on the hinged leaf.
+
+    ``approach`` ends at the handle (door closed), ``twist`` at the handle after the knob turns by
+    ``knob_angle`` about the door normal, ``open`` at that pose after the leaf turns by
+    ``door_angle`` about its hinge: ``T_open = Rot(a, door_angle) T_twist`` about the hinge axis
+    ``a``. The ScLERP between ``T_twist`` and ``T_open`` is therefore a pure rotation about the
+    hinge (screw axis = hinge axis, no translation along it): the hand travels on the door's arc.
+
+    Args:
+        door_angle: The leaf's final angle (rad; the seed's 22.5 degrees by default).
+        knob_angle: The knob's turn on ``knob_hinge`` (rad; the seed's 90 degrees).
+        scene: The door scene (default: ``scenes/baxter_door.xml`` with the Baxter arm).
+
+    Raises:
+        InvalidInputError: If ``door_angle`` is not finite or outside the hinge's range.
+    """
+    scene = scene or default_scene()
+    if not math.isfinite(door_angle) or not math.isfinite(knob_angle):
+        raise InvalidInputError("door_angle and knob_angle must be finite numbers")
+    span = scene.door_range
+    if span is not None and not span[0] <= door_angle <= span[1]:
+        lo, hi = (math.degrees(v) for v in span)
+        raise InvalidInputError(
+            f"door angle {math.degrees(door_angle):g} deg is outside the hinge's range "
+            f"[{lo:g}, {hi:g}] deg"
+        )
+    return DoorTask(
+        name="hinge",
+        moves=(
+            Move("approach", scene.handle_pose(0.0, 0.0)),
+            Move("twist", scene.handle_pose(0.0, knob_angle)),
+            Move("open", scene.handle_pose(door_angle, knob_angle)),
+        ),
+        door_angle=door_angle,
+        knob_angle=knob_angle,
+    )
+
+
+def get_task(name: str, door_angle: float = SEED_DOOR_ANGLE) -> DoorTask:
+    """The task called ``name`` (``"seed"`` or ``"hinge"``)."""
+    if name == "seed":
+        return seed_task()
+    if name == "hinge":
+        return hinge_task(door_angle)
+    raise UnknownChoiceError("door task", name, TASKS)
+
+
+@dataclass(frozen=True)
+class DoorReport:
+    """What :func:`run_door` planned, wrote and measured.
+
+    Attributes:
+        task: The task that was planned.
+        out_dir: The output folder.
+        results: For each method, one :class:`PlanResult` per move.
+        summaries: The table's rows (method x move).
+        gaps: The hand-to-handle gap of each ``(method, move)`` of the ``twist`` and ``open``
+            moves, the door fitted to each row in the MuJoCo scene.
+        files: Every file written.
+        render_note: Why there are no renders (empty when they were made or not asked for).
+    """
+
+    task: DoorTask
+    out_dir: Path
+    results: dict[str, tuple[PlanResult, ...]]
+    summaries: tuple[MoveSummary, ...]
+    gaps: dict[tuple[str, str], HandleGap]
+    files: tuple[Path, ...]
+    render_note: str = ""
+
+    def max_gap(self, method: str = "qp") -> float:
+        """The largest hand-to-handle distance (m) of ``method`` over the twist and open moves."""
+        return max(g.position for (m, _), g in self.gaps.items() if m == method)
+
+    def table(self) -> str:
+        """The results table: method x move, with the hand-to-handle gap."""
+        return format_table(self.summaries, {k: g.position for k, g in self.gaps.items()})
+
+
+def default_scene(robot=None) -> DoorScene:
+    """``scenes/baxter_door.xml`` with the joints and end-effector site of ``robot`` (Baxter)."""
+    robot = robot or robots.baxter()
+    return DoorScene(scene_path("baxter_door.xml"), robot.names, robot.ee_site)
+
+
+def run_door(
+    out_dir: str | Path = "results/door",
+    methods: Sequence[str] = METHODS,
+    task: DoorTask | str = "seed",
+    *,
+    render: bool = False,
+    force: bool = False,
+    progress: Callable[[str], AbstractContextManager[object]] | None = None,
+    **options: object,
+) -> DoorReport:
+    """Plan the door task with each method from ``q = 0``, write every output, measure the gap.
+
+    Writes ``DIR/<method>/<move>.csv``, ``DIR/<method>/path.png`` and ``joints.png``,
+    ``DIR/comparison.png`` (two methods), ``DIR/summary.json`` and, with ``render``, MuJoCo
+    images ``DIR/<method>/frame_<k>_<move>.png`` and ``DIR/<method>/motion.gif`` of the door
+    scene. The door's leaf and knob follow the hand (fitted to each row) in the renders and in
+    the hand-to-handle gap.
+
+    Args:
+        out_dir: The output folder (see :func:`sclerp_qp.apps.output.prepare_out_dir`).
+        methods: ``"pinv"`` and/or ``"qp"``.
+        task: A :class:`DoorTask`, or ``"seed"`` / ``"hinge"``.
+        render: Also write MuJoCo renders (skipped, with a note, where no OpenGL is available).
+        force: Write into a non-empty folder that holds no earlier sclerp-qp output.
+        progress: Called with a short message for each slow step; the step runs inside the
+            context manager it returns (the CLI shows the elapsed time on stderr).
+        **options: Passed to :func:`sclerp_qp.plan_sequence`.
+
+    Raises:
+        UnknownChoiceError: For an unknown method or task.
+        OutputFolderError: If the folder cannot be written (see ``prepare_out_dir``).
+    """
+    stage = progress or (lambda _message: nullcontext())
+    methods = tuple(dict.fromkeys(methods))
+    for method in methods:
+        if method not in METHODS:
+            raise UnknownChoiceError("method", method, METHODS)
+    robot = robots.baxter()
+    scene = default_scene(robot)
+    if isinstance(task, str):
+        task = hinge_task(scene=scene) if task == "hinge" else get_task(task)
+    out = prepare_out_dir(out_dir, force)
+
+    results: dict[str, tuple[PlanResult, ...]] = {}
+    for method in methods:
+        with stage(f"planning the {task.name} door task with {method} ({len(task.moves)} moves)"):
+            results[method] = tuple(
+                plan_sequence(robot, task.q_start, task.goals, method=method, **options)
+            )
+    gaps = {
+        (method, move): scene.handle_gap(plan.q)
+        for method, plans in results.items()
+        for move, plan in zip(task.move_names, plans, strict=True)
+        if move != "approach"
+    }
+    with stage("writing CSVs and figures"):
+        summaries = write_paths(out, robot.names, task.move_names, results)
+        files = [out / s.csv for s in summaries]
+        files += write_figures(out, robot, task.move_names, results, f"{task.name} door task")
+    note = ""
+    if render:
+        try:
+            with stage("rendering the door scene"):
+                files += render_door(scene, task, results, out)
+        except RenderUnavailable as exc:
+            note = f"renders skipped: {exc}"
+    files.append(
+        write_summary(
+            out,
+            summaries,
+            task=task.name,
+            robot="baxter",
+            joints=list(robot.names),
+            door_angle_deg=math.degrees(task.door_angle),
+            knob_angle_deg=math.degrees(task.knob_angle),
+            goals={m.name: m.T_goal.round(9).tolist() for m in task.moves},
+            handle_gap={
+                f"{method}/{move}": {
+                    "max_position_m": g.position,
+                    "max_orientation_rad": g.orientation,
+                    "worst_row": g.row,
+                    "final_door_angle_deg": math.degrees(g.door_angle),
+                    "final_knob_angle_deg": math.degrees(g.knob_angle),
+                }
+                for (method, move), g in gaps.items()
+            },
+            render_note=note,
+        )
+    )
+    return DoorReport(task, out, results, summaries, gaps, tuple(files), note)
+
+
+def door_playback(scene: DoorScene, task: DoorTask, plans: Sequence[PlanResult]) -> NDArray:
+    """The scene's ``qpos`` for every row of a planned door task, the door following the hand.
+
+    During ``approach`` the door stays closed; afterwards the leaf and knob angles are fitted to
+    each row (:meth:`DoorScene.fit_door`).
+    """
+    rows = []
+    for move, plan in zip(task.move_names, plans, strict=True):
+        for q in plan.q:
+            door, knob = (0.0, 0.0) if move == "approach" else scene.fit_door(scene.hand_pose(q))
+            rows.append(scene.qpos(q, door, knob))
+    return np.array(rows)
+
+
+def render_door(
+    scene: DoorScene,
+    task: DoorTask,
+    results: dict[str, tuple[PlanResult, ...]],
+    out_dir: Path,
+) -> list[Path]:
+    """Write MuJoCo key frames (the start and the end of each move) and a GIF for each method.
+
+    Raises:
+        RenderUnavailable: If no OpenGL context can be made.
+    """
+    files = []
+    for method, plans in results.items():
+        ends = np.cumsum([p.rows for p in plans]) - 1
+        files += render_motion(
+            scene.model,
+            door_playback(scene, task, plans),
+            [0, *ends.tolist()],
+            ["start", *task.move_names],
+            out_dir / method,
+        )
+    return files

@@ -1,0 +1,300 @@
+"""Writing planned paths to disk: one CSV per method and move, a JSON summary, a text table.
+
+The layout of an output folder ``DIR`` (the same for ``sclerp-qp door`` and ``sclerp-qp plan``)::
+
+    DIR/summary.json              the table's numbers, the goals, the hinge check
+    DIR/<method>/<move>.csv       one row per step: joint values (rad or m), then the end
+                                  effector's x, y, z (m) and qw, qx, qy, qz in the world frame
+    DIR/<method>/path.png         plots, see :mod:`sclerp_qp.apps.plots`
+
+An existing folder is never wiped. It is written into when it is empty or holds an earlier output
+of this package (a ``summary.json`` whose ``generator`` is ``"sclerp-qp"``); any other non-empty
+folder is refused unless ``force=True``, and even then only the files named above are replaced.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from .. import __version__
+from .._checks import as_transforms
+from ..errors import InvalidInputError
+from ..planning.result import PlanResult, Status
+from . import plots
+
+GENERATOR = "sclerp-qp"
+"""The ``generator`` entry of every ``summary.json`` this package writes."""
+
+POSE_COLUMNS = ("x", "y", "z", "qw", "qx", "qy", "qz")
+"""The end-effector columns that follow the joint columns in every CSV."""
+
+
+class OutputFolderError(InvalidInputError):
+    """The output folder cannot be written, or holds files this package did not write."""
+
+
+@dataclass(frozen=True)
+class MoveSummary:
+    """One row of the results table: how one method did on one move.
+
+    Attributes:
+        method: ``"qp"`` or ``"pinv"``.
+        move: The move's name (``approach``, ``twist``, ``open``, or ``goal1``...).
+        rows: Rows of the joint path.
+        reached: The last row reaches the goal (status ``reached`` or ``joint_limits_violated``).
+        status: The planner's status.
+        success: Reached, inside the limits, no jump (``PlanResult.success``).
+        final_position_error: |p_last - p_goal| (m).
+        final_orientation_error: Angle of R_last^T R_goal (rad).
+        max_limit_violation: Largest excursion outside the joint limits (rad or m).
+        max_deviation_position: Largest distance of a row from the screw path (m).
+        max_deviation_orientation: Largest angle of a row from the screw path (rad).
+        repair: What the planner did where the screw path could not be followed.
+        ms: Planning time (milliseconds).
+        csv: The CSV file, relative to the output folder.
+    """
+
+    method: str
+    move: str
+    rows: int
+    reached: bool
+    status: str
+    success: bool
+    final_position_error: float
+    final_orientation_error: float
+    max_limit_violation: float
+    max_deviation_position: float
+    max_deviation_orientation: float
+    repair: str
+    ms: float
+    csv: str
+
+    @classmethod
+    def of(cls, method: str, move: str, result: PlanResult, csv_path: str) -> MoveSummary:
+        """Summarise ``result``, the plan of ``move`` by ``method``."""
+        return cls(
+            method=method,
+            move=move,
+            rows=result.rows,
+            reached=result.status in (Status.REACHED, Status.JOINT_LIMITS_VIOLATED),
+            status=str(result.status),
+            success=bool(result.success),
+            final_position_error=float(result.final_position_error),
+            final_orientation_error=float(result.final_orientation_error),
+            max_limit_violation=float(result.max_limit_violation),
+            max_deviation_position=float(result.max_deviation_position),
+            max_deviation_orientation=float(result.max_deviation_orientation),
+            repair=result.repair,
+            ms=1e3 * float(result.seconds),
+            csv=csv_path,
+        )
+
+
+class CsvPath(NamedTuple):
+    """A joint path read back from a CSV written by :func:`write_csv`.
+
+    Attributes:
+        names: The joint names, in joint order.
+        q: (N, n) joint values.
+        pose: (N, 7) end-effector x, y, z, qw, qx, qy, qz.
+    """
+
+    names: tuple[str, ...]
+    q: NDArray[np.float64]
+    pose: NDArray[np.float64]
+
+
+def prepare_out_dir(out_dir: str | Path, force: bool = False) -> Path:
+    """Create ``out_dir`` if needed and check that it may be written into.
+
+    Args:
+        out_dir: The output folder.
+        force: Write into a non-empty folder that holds no earlier output of this package.
+
+    Returns:
+        The folder as a :class:`~pathlib.Path`.
+
+    Raises:
+        OutputFolderError: If the path is a file, cannot be created or written, or is a non-empty
+            folder with foreign files and ``force`` is False.
+    """
+    path = Path(out_dir)
+    if path.exists() and not path.is_dir():
+        raise OutputFolderError(f"output folder {str(path)!r} is a file, not a folder")
+    if path.is_dir() and any(path.iterdir()) and not force and not _is_our_output(path):
+        raise OutputFolderError(
+            f"output folder {str(path)!r} is not empty and holds no earlier sclerp-qp output; "
+            "pass --force to write into it (files are replaced, nothing is deleted)"
+        )
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / ".sclerp-qp-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise OutputFolderError(
+            f"output folder {str(path)!r} cannot be written: {exc.strerror or exc}"
+        ) from exc
+    return path
+
+
+def _is_our_output(path: Path) -> bool:
+    try:
+        return json.loads((path / "summary.json").read_text()).get("generator") == GENERATOR
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def pose_columns(poses: NDArray) -> NDArray[np.float64]:
+    """The (N, 7) rows x, y, z, qw, qx, qy, qz of (N, 4, 4) poses ``T_world_ee``.
+
+    The quaternion's sign is kept continuous along the path (the first has qw >= 0).
+    """
+    poses = as_transforms(poses, "poses").reshape(-1, 4, 4)
+    out = np.empty((len(poses), 7))
+    out[:, :3] = poses[:, :3, 3]
+    for i, T in enumerate(poses):
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, np.ascontiguousarray(T[:3, :3]).ravel())
+        previous = out[i - 1, 3:] if i else np.array([1.0, 0.0, 0.0, 0.0])
+        out[i, 3:] = -quat if quat @ previous < 0.0 else quat
+    return out
+
+
+def write_csv(path: Path, names: Sequence[str], result: PlanResult) -> Path:
+    """Write ``result`` as a CSV: joint columns named by ``names``, then :data:`POSE_COLUMNS`."""
+    q = np.asarray(result.q, dtype=float)
+    if q.ndim != 2 or q.shape[1] != len(names):
+        raise InvalidInputError(f"q must have shape (N, {len(names)}), got {q.shape}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    table = np.hstack([q, pose_columns(result.poses)])
+    with path.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow([*names, *POSE_COLUMNS])
+        writer.writerows([[f"{v:.10g}" for v in row] for row in table])
+    return path
+
+
+def read_csv(path: str | Path) -> CsvPath:
+    """Read back a CSV written by :func:`write_csv`."""
+    with Path(path).open(newline="") as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], np.array(rows[1:], dtype=float).reshape(-1, len(rows[0]))
+    if tuple(header[-7:]) != POSE_COLUMNS:
+        raise InvalidInputError(f"{path}: the last columns must be {', '.join(POSE_COLUMNS)}")
+    return CsvPath(tuple(header[:-7]), body[:, :-7], body[:, -7:])
+
+
+def write_paths(
+    out_dir: Path,
+    names: Sequence[str],
+    moves: Sequence[str],
+    results: Mapping[str, Sequence[PlanResult]],
+) -> tuple[MoveSummary, ...]:
+    """Write ``DIR/<method>/<move>.csv`` for every method and move and summarise each.
+
+    Args:
+        out_dir: The output folder (see :func:`prepare_out_dir`).
+        names: The joint names.
+        moves: The move names, in order.
+        results: For each method, one :class:`PlanResult` per move.
+    """
+    summaries = []
+    for method, plans in results.items():
+        for move, result in zip(moves, plans, strict=True):
+            relative = f"{method}/{move}.csv"
+            write_csv(out_dir / relative, names, result)
+            summaries.append(MoveSummary.of(method, move, result, relative))
+    return tuple(summaries)
+
+
+def write_figures(
+    out_dir: Path,
+    robot,
+    moves: Sequence[str],
+    results: Mapping[str, Sequence[PlanResult]],
+    title: str = "",
+) -> tuple[Path, ...]:
+    """Write ``DIR/<method>/path.png`` and ``joints.png`` per method, and ``DIR/comparison.png``
+    when more than one method ran."""
+    files = []
+    for method, plans in results.items():
+        name = f"{title}: {method}" if title else method
+        files.append(
+            plots.save(
+                plots.path_figure(robot, plans, moves, f"{name}, end-effector path"),
+                out_dir / method / "path.png",
+            )
+        )
+        files.append(
+            plots.save(
+                plots.joints_figure(robot, plans, moves, f"{name}, joints (limits shaded)"),
+                out_dir / method / "joints.png",
+            )
+        )
+    if len(results) > 1:
+        label = " against ".join(results)
+        fig = plots.comparison_figure(
+            robot, results, moves, f"{title}: {label}" if title else label
+        )
+        files.append(plots.save(fig, out_dir / "comparison.png"))
+    return tuple(files)
+
+
+def write_summary(out_dir: Path, summaries: Sequence[MoveSummary], **extra: Any) -> Path:
+    """Write ``DIR/summary.json``: the table's rows plus ``extra`` entries (JSON-serialisable)."""
+    payload = {
+        "generator": GENERATOR,
+        "version": __version__,
+        **extra,
+        "moves": [_finite(asdict(s)) for s in summaries],
+    }
+    path = out_dir / "summary.json"
+    path.write_text(json.dumps(payload, indent=2) + "\n")
+    return path
+
+
+def _finite(d: dict[str, Any]) -> dict[str, Any]:
+    return {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in d.items()}
+
+
+def format_table(
+    summaries: Sequence[MoveSummary], gaps: Mapping[tuple[str, str], float] | None = None
+) -> str:
+    """The results as a fixed-width text table, one line per method and move.
+
+    Args:
+        summaries: The rows.
+        gaps: Optional largest hand-to-handle gap (m) per ``(method, move)``, in its own column.
+    """
+    head = (
+        f"{'method':<6} {'move':<9} {'rows':>5} {'reached':>7} {'status':<21} "
+        f"{'pos err mm':>10} {'rot err deg':>11} {'limit viol':>10} {'dev mm':>8} "
+        f"{'dev deg':>7} {'ms':>8}"
+    )
+    if gaps is not None:
+        head += f" {'gap mm':>7}"
+    lines = [head, "-" * len(head)]
+    for s in summaries:
+        line = (
+            f"{s.method:<6} {s.move:<9} {s.rows:>5} {'yes' if s.reached else 'no':>7} "
+            f"{s.status:<21} {1e3 * s.final_position_error:>10.3f} "
+            f"{math.degrees(s.final_orientation_error):>11.3f} {s.max_limit_violation:>10.4f} "
+            f"{1e3 * s.max_deviation_position:>8.2f} "
+            f"{math.degrees(s.max_deviation_orientation):>7.2f} {s.ms:>8.1f}"
+        )
+        if gaps is not None:
+            gap = gaps.get((s.method, s.move))
+            line += f" {'-' if gap is None else f'{1e3 * gap:.3f}':>7}"
+        lines.append(line)
+    return "\n".join(lines)

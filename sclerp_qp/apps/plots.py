@@ -1,0 +1,236 @@
+"""Matplotlib figures of planned paths: the end-effector path in 3D, the joints, pinv against qp.
+
+The figures are built with the object-oriented API (:class:`matplotlib.figure.Figure`, no pyplot),
+so they need no display and leave no global state behind. The arm's links are drawn as the chain
+of joint anchors that MuJoCo computes (``data.xanchor``), from the first joint's parent body to the
+end-effector site: the same picture as the seed paper's figures.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from matplotlib.figure import Figure
+from numpy.typing import NDArray
+
+from ..geometry.dualquat import rotation_angle
+from ..planning.result import PlanResult
+
+MOVE_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:olive")
+METHOD_COLOURS = {"pinv": "tab:red", "qp": "tab:blue"}
+TRIAD_LENGTH = 0.06
+"""Length (m) of the goal frames' axes in :func:`path_figure`."""
+
+
+def link_points(robot, q: NDArray) -> NDArray[np.float64]:
+    """The arm's links at ``q`` as a polyline: (n + 2, 3) points in the world frame.
+
+    The first point is the origin of the first joint's parent body, then each joint's anchor
+    (``data.xanchor``), then the end-effector site. A fresh ``MjData`` is used, so the robot's own
+    ``data`` is left untouched.
+
+    Args:
+        robot: A :class:`sclerp_qp.Robot`.
+        q: (n,) joint values.
+    """
+    model = robot.model
+    data = mujoco.MjData(model)
+    data.qpos[np.asarray(robot.qpos_adr)] = q
+    mujoco.mj_kinematics(model, data)
+    joint_ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in robot.names]
+    base = data.xpos[model.body_parentid[model.jnt_bodyid[joint_ids[0]]]]
+    return np.vstack([base, data.xanchor[joint_ids], data.site_xpos[_site_id(robot)]])
+
+
+def _site_id(robot) -> int:
+    site = robot.ee_site
+    if isinstance(site, str):
+        return mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_SITE, site)
+    return int(site)
+
+
+def path_figure(
+    robot, plans: Sequence[PlanResult], moves: Sequence[str], title: str = ""
+) -> Figure:
+    """The end-effector path of a sequence of moves in 3D, with the arm at each move's ends.
+
+    Each move's path has its own colour; the arm is drawn dashed at the move's first row and
+    solid at its last; the goal's frame is drawn as x (red), y (green), z (blue) axes.
+
+    Args:
+        robot: The robot that was planned for.
+        plans: One :class:`PlanResult` per move, in order.
+        moves: The move names.
+        title: The figure title.
+    """
+    fig = Figure(figsize=(7.0, 6.5), layout="constrained")
+    ax = fig.add_subplot(projection="3d")
+    points = []
+    for i, (move, plan) in enumerate(zip(moves, plans, strict=True)):
+        colour = MOVE_COLOURS[i % len(MOVE_COLOURS)]
+        p = plan.poses[:, :3, 3]
+        ax.plot(*p.T, color=colour, lw=2.0, label=f"{move} ({plan.status})")
+        for row, style in ((0, "--"), (-1, "-")):
+            chain = link_points(robot, plan.q[row])
+            ax.plot(*chain.T, style, color=colour, lw=1.2, alpha=0.8, marker="o", ms=3)
+            points.append(chain)
+        goal = plan.T_goal
+        for axis, c in zip(range(3), ("r", "g", "b"), strict=True):
+            tip = goal[:3, 3] + TRIAD_LENGTH * goal[:3, axis]
+            ax.plot(*np.vstack([goal[:3, 3], tip]).T, color=c, lw=1.5)
+        ax.scatter(*goal[:3, 3], color=colour, marker="*", s=80)
+        points.append(p)
+    _equal_axes(ax, np.vstack(points))
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.legend(loc="upper left", fontsize="small")
+    ax.set_title(title or "end-effector path; arm dashed at the start, solid at the end of a move")
+    return fig
+
+
+def _equal_axes(ax, points: NDArray) -> None:
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    centre, half = (lo + hi) / 2.0, max(float((hi - lo).max()) / 2.0, 0.05) * 1.05
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_zlim(centre[2] - half, centre[2] + half)
+    ax.set_box_aspect((1.0, 1.0, 1.0))
+
+
+def _stack(plans: Sequence[PlanResult]) -> tuple[NDArray, list[int]]:
+    """All rows of a sequence, and the index at which each move starts."""
+    starts = list(np.cumsum([0] + [p.rows for p in plans[:-1]]))
+    return np.vstack([p.q for p in plans]), [int(s) for s in starts]
+
+
+def _units(robot) -> list[str]:
+    ids = [mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in robot.names]
+    slide = mujoco.mjtJoint.mjJNT_SLIDE
+    return ["m" if robot.model.jnt_type[j] == slide else "rad" for j in ids]
+
+
+def joints_figure(
+    robot, plans: Sequence[PlanResult], moves: Sequence[str], title: str = ""
+) -> Figure:
+    """Each joint against step, its limits shaded, the rows outside the limits marked.
+
+    The region outside each joint's limits is shaded red and every row that enters it is marked
+    with a red cross; dotted vertical lines separate the moves.
+
+    Args:
+        robot: The robot that was planned for.
+        plans: One :class:`PlanResult` per move, in order.
+        moves: The move names.
+        title: The figure title.
+    """
+    q, starts = _stack(plans)
+    n = q.shape[1]
+    ncols = 1 if n <= 3 else 2
+    nrows = -(-n // ncols)
+    fig = Figure(figsize=(5.0 * ncols, 1.9 * nrows + 0.6), layout="constrained")
+    axes = fig.subplots(nrows, ncols, sharex=True, squeeze=False).ravel()
+    steps = np.arange(len(q))
+    lower, upper = np.asarray(robot.lower), np.asarray(robot.upper)
+    for j, (ax, unit) in enumerate(zip(axes, _units(robot), strict=False)):
+        lo, hi = lower[j], upper[j]
+        span = max(hi - lo, 1e-6)
+        y_min = min(lo, q[:, j].min()) - 0.08 * span
+        y_max = max(hi, q[:, j].max()) + 0.08 * span
+        ax.axhspan(y_min, lo, color="tab:red", alpha=0.15, lw=0)
+        ax.axhspan(hi, y_max, color="tab:red", alpha=0.15, lw=0)
+        ax.axhline(lo, color="tab:red", lw=0.8, ls="--")
+        ax.axhline(hi, color="tab:red", lw=0.8, ls="--")
+        ax.plot(steps, q[:, j], color="k", lw=1.2)
+        outside = (q[:, j] < lo) | (q[:, j] > hi)
+        if outside.any():
+            ax.plot(steps[outside], q[outside, j], "x", color="tab:red", ms=4, label="outside")
+            ax.legend(loc="best", fontsize="x-small")
+        for s in starts[1:]:
+            ax.axvline(s, color="0.5", lw=0.8, ls=":")
+        ax.set_ylim(y_min, y_max)
+        ax.set_ylabel(f"{robot.names[j]} ({unit})")
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    for ax in axes[max(n - ncols, 0) : n]:
+        ax.set_xlabel("step")
+        ax.xaxis.set_tick_params(labelbottom=True)
+    for s, move in zip(starts, moves, strict=True):
+        axes[0].annotate(
+            move, (s, 1.0), xycoords=("data", "axes fraction"), fontsize="small", va="bottom"
+        )
+    fig.suptitle(title or "joint values; limits dashed, outside shaded, violations marked x")
+    return fig
+
+
+def comparison_figure(
+    robot, results: Mapping[str, Sequence[PlanResult]], moves: Sequence[str], title: str = ""
+) -> Figure:
+    """Methods side by side: their end-effector paths, limit excursions and distance to the goal.
+
+    Args:
+        robot: The robot that was planned for.
+        results: For each method (``"pinv"``, ``"qp"``), one :class:`PlanResult` per move.
+        moves: The move names.
+        title: The figure title.
+    """
+    fig = Figure(figsize=(15.0, 4.8), layout="constrained")
+    ax3 = fig.add_subplot(1, 3, 1, projection="3d")
+    ax_lim = fig.add_subplot(1, 3, 2)
+    ax_goal = fig.add_subplot(1, 3, 3)
+    lower, upper = np.asarray(robot.lower), np.asarray(robot.upper)
+    points = []
+    for k, (method, plans) in enumerate(results.items()):
+        colour = METHOD_COLOURS.get(method, MOVE_COLOURS[k % len(MOVE_COLOURS)])
+        p = np.vstack([plan.poses[:, :3, 3] for plan in plans])
+        ax3.plot(*p.T, color=colour, lw=1.8, label=method)
+        points.append(p)
+        q, starts = _stack(plans)
+        excursion = np.maximum(np.maximum(lower - q, q - upper), 0.0).max(axis=1)
+        ax_lim.plot(excursion, color=colour, lw=1.4, label=method)
+        distance = np.concatenate([_distance_to_goal(pl) for pl in plans])
+        ax_goal.semilogy(np.maximum(distance[:, 0], 1e-7), color=colour, lw=1.4, label=method)
+        ax_goal.semilogy(np.maximum(distance[:, 1], 1e-7), color=colour, lw=1.0, ls="--")
+        for s in starts[1:]:
+            ax_lim.axvline(s, color="0.6", lw=0.6, ls=":")
+            ax_goal.axvline(s, color="0.6", lw=0.6, ls=":")
+    for plans in list(results.values())[:1]:
+        for plan in plans:
+            ax3.scatter(*plan.T_goal[:3, 3], color="k", marker="*", s=60)
+            points.append(plan.T_goal[None, :3, 3])
+    _equal_axes(ax3, np.vstack(points))
+    ax3.set_xlabel("x (m)")
+    ax3.set_ylabel("y (m)")
+    ax3.set_zlabel("z (m)")
+    ax3.set_title("end-effector paths (goals *)")
+    ax3.legend(fontsize="small")
+    ax_lim.set_xlabel("step")
+    ax_lim.set_ylabel("largest excursion outside the limits (rad)")
+    ax_lim.set_title("joint limits")
+    ax_lim.legend(fontsize="small")
+    ax_goal.set_xlabel("step")
+    ax_goal.set_ylabel("to the move's goal: position (m), rotation (rad) dashed")
+    ax_goal.set_title(f"progress ({', '.join(moves)})")
+    ax_goal.legend(fontsize="small")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def _distance_to_goal(plan: PlanResult) -> NDArray[np.float64]:
+    """(N, 2): each row's distance (m) and rotation angle (rad) from the goal pose."""
+    T_goal = plan.T_goal
+    position = np.linalg.norm(plan.poses[:, :3, 3] - T_goal[:3, 3], axis=1)
+    R_err = np.einsum("nji,jk->nik", plan.poses[:, :3, :3], T_goal[:3, :3])
+    return np.column_stack([position, rotation_angle(R_err)])
+
+
+def save(fig: Figure, path: str | Path, dpi: int = 110) -> Path:
+    """Save ``fig`` as ``path`` (format from the suffix), creating the folder if needed."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    return path

@@ -1,0 +1,193 @@
+"""MuJoCo pictures of a planned motion: offscreen key frames, an animated GIF, the viewer.
+
+Offscreen rendering needs an OpenGL context. On a machine without a display, set
+``MUJOCO_GL=egl`` (a GPU or Mesa's EGL) or ``MUJOCO_GL=osmesa`` *before* Python starts, as MuJoCo
+picks its backend when it is imported. Where no context can be made, :class:`RenderUnavailable`
+says so and the callers skip the pictures.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+from PIL import Image
+
+from ..errors import SclerpQPError
+
+WIDTH, HEIGHT = 640, 480
+GIF_WIDTH, GIF_HEIGHT = 480, 360
+GIF_FRAMES = 60
+"""Frames of an animated GIF (the rows are subsampled to this many)."""
+GIF_SECONDS = 4.0
+
+
+class RenderUnavailable(SclerpQPError):
+    """No OpenGL context for offscreen rendering, or no display for the viewer."""
+
+
+class Camera:
+    """A free camera looking at ``lookat`` (world, m) from ``distance`` m, angles in degrees."""
+
+    def __init__(
+        self,
+        lookat: Sequence[float] = (0.25, 0.4, 0.1),
+        distance: float = 2.6,
+        azimuth: float = 150.0,
+        elevation: float = -25.0,
+    ) -> None:
+        self.lookat, self.distance = np.asarray(lookat, dtype=float), float(distance)
+        self.azimuth, self.elevation = float(azimuth), float(elevation)
+
+    def mjv(self) -> mujoco.MjvCamera:
+        """The camera as MuJoCo's ``MjvCamera``."""
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        cam.lookat[:] = self.lookat
+        cam.distance, cam.azimuth, cam.elevation = self.distance, self.azimuth, self.elevation
+        return cam
+
+
+def offscreen_renderer(
+    model: mujoco.MjModel, width: int = WIDTH, height: int = HEIGHT
+) -> mujoco.Renderer:
+    """A ``mujoco.Renderer``, or :class:`RenderUnavailable` with the reason and the fix.
+
+    The image size is clipped to the model's offscreen buffer (``visual.global.offwidth``).
+    """
+    width = min(width, int(model.vis.global_.offwidth))
+    height = min(height, int(model.vis.global_.offheight))
+    try:
+        return mujoco.Renderer(model, height=height, width=width)
+    except Exception as exc:  # MuJoCo raises several types here (FatalError, ImportError, ...).
+        backend = os.environ.get("MUJOCO_GL", "unset")
+        raise RenderUnavailable(
+            f"offscreen rendering is not available (MUJOCO_GL={backend}): "
+            f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}; on a machine "
+            "without a display run with MUJOCO_GL=egl (or MUJOCO_GL=osmesa)"
+        ) from exc
+
+
+def render_frames(
+    model: mujoco.MjModel,
+    qpos: NDArray,
+    camera: Camera | None = None,
+    width: int = WIDTH,
+    height: int = HEIGHT,
+    shadows: bool = True,
+) -> list[NDArray[np.uint8]]:
+    """Render one RGB image (height, width, 3) per row of ``qpos`` (N, model.nq).
+
+    Shadows cost most of the time under software OpenGL (about 0.2 s a frame against 0.04 s);
+    ``shadows=False`` leaves them out. The headlight is brightened while rendering (a scene lit
+    from above leaves vertical faces, such as a door, dark) and restored afterwards.
+
+    Raises:
+        RenderUnavailable: If no OpenGL context can be made.
+    """
+    cam = (camera or Camera()).mjv()
+    data = mujoco.MjData(model)
+    renderer = offscreen_renderer(model, width, height)
+    renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
+    light = model.vis.headlight
+    saved = light.ambient.copy(), light.diffuse.copy()
+    light.ambient[:], light.diffuse[:] = 0.35, 0.6
+    try:
+        frames = []
+        for row in np.atleast_2d(qpos):
+            data.qpos[:] = row
+            mujoco.mj_forward(model, data)
+            renderer.update_scene(data, camera=cam)
+            frames.append(renderer.render().copy())
+        return frames
+    finally:
+        light.ambient[:], light.diffuse[:] = saved
+        renderer.close()
+
+
+def save_png(image: NDArray[np.uint8], path: str | Path) -> Path:
+    """Write an RGB image as a PNG."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(image).save(path)
+    return path
+
+
+def save_gif(frames: Sequence[NDArray[np.uint8]], path: str | Path, seconds: float) -> Path:
+    """Write ``frames`` as an animated GIF lasting ``seconds``, looping forever."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    images = [Image.fromarray(f).quantize(colors=128, dither=Image.Dither.NONE) for f in frames]
+    duration = max(int(1000 * seconds / max(len(images), 1)), 20)
+    images[0].save(path, save_all=True, append_images=images[1:], duration=duration, loop=0)
+    return path
+
+
+def subsample(n_rows: int, n_frames: int = GIF_FRAMES) -> NDArray[np.int64]:
+    """At most ``n_frames`` row indices spread evenly over ``n_rows``, first and last included."""
+    return np.unique(np.linspace(0, n_rows - 1, min(n_rows, n_frames)).round().astype(int))
+
+
+def render_motion(
+    model: mujoco.MjModel,
+    qpos: NDArray,
+    keys: Sequence[int],
+    labels: Sequence[str],
+    folder: str | Path,
+    camera: Camera | None = None,
+) -> list[Path]:
+    """Write key frames ``folder/frame_<k>_<label>.png`` and ``folder/motion.gif``.
+
+    Args:
+        model: The MuJoCo model (the arm, or the arm in a scene).
+        qpos: (N, model.nq) rows of the motion.
+        keys: Row indices of the key frames.
+        labels: One label per key frame (used in the file names).
+        folder: Output folder.
+        camera: The camera (default: :class:`Camera`).
+
+    Raises:
+        RenderUnavailable: If no OpenGL context can be made.
+    """
+    folder = Path(folder)
+    stills = render_frames(model, qpos[list(keys)], camera)
+    files = [
+        save_png(image, folder / f"frame_{k}_{label}.png")
+        for k, (label, image) in enumerate(zip(labels, stills, strict=True))
+    ]
+    frames = render_frames(model, qpos[subsample(len(qpos))], camera, GIF_WIDTH, GIF_HEIGHT, False)
+    files.append(save_gif(frames, folder / "motion.gif", GIF_SECONDS))
+    return files
+
+
+def view(model: mujoco.MjModel, qpos: NDArray, seconds: float = 6.0) -> None:
+    """Play the rows ``qpos`` (N, model.nq) in MuJoCo's interactive viewer, looping.
+
+    Raises:
+        RenderUnavailable: If there is no display to open a window on.
+    """
+    if os.name == "posix" and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise RenderUnavailable("the viewer needs a display (DISPLAY is not set); use --render")
+    import time
+
+    import mujoco.viewer
+
+    data = mujoco.MjData(model)
+    rows = np.atleast_2d(qpos)
+    dt = seconds / max(len(rows), 1)
+    try:
+        with mujoco.viewer.launch_passive(model, data) as handle:
+            while handle.is_running():
+                for row in rows:
+                    if not handle.is_running():
+                        break
+                    data.qpos[:] = row
+                    mujoco.mj_forward(model, data)
+                    handle.sync()
+                    time.sleep(dt)
+    except Exception as exc:  # GLFW errors come as RuntimeError or mujoco.FatalError.
+        raise RenderUnavailable(f"the viewer could not open a window: {exc}") from exc

@@ -1,0 +1,1 @@
+"""Planning: options, the pinv and qp planners, the repairs, evaluation and the result."""

@@ -1,0 +1,132 @@
+"""How good a joint path is, recomputed from its rows by forward kinematics.
+
+The same measures serve every planner (``pinv``, ``qp``, and the stock mink loop the benchmark
+runs), so that they are compared on equal terms and no figure is a planner's own claim.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..geometry.dualquat import rotation_angle
+from ..geometry.screw import ScrewMotion
+from ..robot.kinematic import Kinematic
+from .result import LimitViolation
+
+_SAMPLES = 257
+_REFINE = 24
+
+
+@dataclass(frozen=True)
+class PathMetrics:
+    """Figures of a joint path against its screw path and the joint limits.
+
+    Attributes:
+        poses: (N, 4, 4) end-effector poses of the rows.
+        final_position_error: |p_last - p_goal| (m).
+        final_orientation_error: Angle of R_last^T R_goal (rad).
+        max_limit_violation: Largest excursion of any row outside the limits (rad or m).
+        violations: One entry per joint that leaves its limits.
+        max_deviation_position: Largest distance of a row's position from the screw path (m).
+        max_deviation_orientation: Largest angle of a row's orientation from the screw path (rad).
+        max_joint_step: Largest change of a joint between consecutive rows (rad or m).
+    """
+
+    poses: NDArray
+    final_position_error: float
+    final_orientation_error: float
+    max_limit_violation: float
+    violations: tuple[LimitViolation, ...]
+    max_deviation_position: float
+    max_deviation_orientation: float
+    max_joint_step: float
+
+    def reached(self, position_tolerance: float, orientation_tolerance: float) -> bool:
+        """True if the last row is within both tolerances of the goal."""
+        return (
+            self.final_position_error <= position_tolerance
+            and self.final_orientation_error <= orientation_tolerance
+        )
+
+
+def limit_violations(
+    q: NDArray, lower: NDArray, upper: NDArray, names: tuple[str, ...]
+) -> tuple[LimitViolation, ...]:
+    """Every joint of the path ``q`` (N, n) that leaves ``[lower, upper]``, with its worst row."""
+    excess = np.maximum(lower - q, 0.0) + np.maximum(q - upper, 0.0)
+    out = []
+    for j in np.flatnonzero(excess.max(axis=0) > 0.0):
+        rows = np.flatnonzero(excess[:, j] > 0.0)
+        worst = int(np.argmax(excess[:, j]))
+        bound = lower[j] if q[worst, j] < lower[j] else upper[j]
+        out.append(LimitViolation(names[j], int(rows[0]), worst, float(q[worst, j]), float(bound)))
+    return tuple(out)
+
+
+def screw_deviation(poses: NDArray, T_start: NDArray, T_goal: NDArray) -> tuple[float, float]:
+    """Largest distance of ``poses`` from the screw path ``sclerp(T_start, T_goal, tau)``.
+
+    For each pose the nearest point of the path (over tau in [0, 1]) is found separately for the
+    position (m) and the orientation (rad): dense samples, then a golden-section refinement in
+    the bracket around the best sample.
+
+    Returns:
+        ``(max position deviation, max orientation deviation)``.
+    """
+    motion = ScrewMotion.between(T_start, T_goal)
+    taus = np.linspace(0.0, 1.0, _SAMPLES)
+    path = motion.at(taus)
+    p, R = poses[:, :3, 3], poses[:, :3, :3]
+
+    def pos_dist(tau: NDArray) -> NDArray:
+        return np.linalg.norm(motion.at(tau)[:, :3, 3] - p, axis=1)
+
+    def rot_dist(tau: NDArray) -> NDArray:
+        Rt = motion.at(tau)[:, :3, :3]
+        return rotation_angle(np.swapaxes(Rt, 1, 2) @ R)
+
+    d_pos = np.linalg.norm(path[None, :, :3, 3] - p[:, None], axis=2)
+    d_rot = rotation_angle(np.swapaxes(path[None, :, :3, :3], 2, 3) @ R[:, None])
+    return _refine(pos_dist, d_pos, taus), _refine(rot_dist, d_rot, taus)
+
+
+def _refine(dist, sampled: NDArray, taus: NDArray) -> float:
+    """Golden-section search of ``dist`` around each row's best sample; the largest minimum."""
+    k = np.argmin(sampled, axis=1)
+    a = taus[np.maximum(k - 1, 0)]
+    b = taus[np.minimum(k + 1, len(taus) - 1)]
+    g = (np.sqrt(5.0) - 1.0) / 2.0
+    x1, x2 = b - g * (b - a), a + g * (b - a)
+    f1, f2 = dist(x1), dist(x2)
+    for _ in range(_REFINE):
+        left = f1 < f2
+        b = np.where(left, x2, b)
+        a = np.where(left, a, x1)
+        x2n = np.where(left, x1, a + g * (b - a))
+        x1n = np.where(left, b - g * (b - a), x2)
+        x1, x2 = x1n, x2n
+        f = dist(np.where(left, x1, x2))
+        f1, f2 = np.where(left, f, f2), np.where(left, f1, f)
+    best = np.minimum(np.minimum(f1, f2), sampled.min(axis=1))
+    return float(best.max(initial=0.0))
+
+
+def evaluate_path(robot: Kinematic, q: NDArray, T_start: NDArray, T_goal: NDArray) -> PathMetrics:
+    """Recompute every figure of the path ``q`` (N, n) by forward kinematics."""
+    poses = np.stack([robot.kinematics(row)[0] for row in q])
+    last = poses[-1]
+    violations = limit_violations(q, robot.lower, robot.upper, robot.names)
+    dev_p, dev_r = screw_deviation(poses, T_start, T_goal)
+    return PathMetrics(
+        poses=poses,
+        final_position_error=float(np.linalg.norm(last[:3, 3] - T_goal[:3, 3])),
+        final_orientation_error=float(rotation_angle(last[:3, :3].T @ T_goal[:3, :3])),
+        max_limit_violation=max((v.amount for v in violations), default=0.0),
+        violations=violations,
+        max_deviation_position=dev_p,
+        max_deviation_orientation=dev_r,
+        max_joint_step=float(np.abs(np.diff(q, axis=0)).max(initial=0.0)),
+    )

@@ -1,0 +1,51 @@
+"""The example scripts run and write what they promise (into a temporary folder)."""
+
+from __future__ import annotations
+
+import runpy
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sclerp_qp.apps.output import read_csv
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+
+def run_example(name: str, out: Path) -> dict:
+    module = runpy.run_path(str(EXAMPLES / f"{name}.py"), run_name="example")
+    return module["main"](str(out))
+
+
+def test_door_opening_keeps_the_hand_on_the_handle(tmp_path, capsys):
+    results = run_example("door_opening", tmp_path)
+    assert [str(p.status) for p in results["qp"]] == ["reached"] * 3
+    gaps = [float(ln.split()[-2]) for ln in capsys.readouterr().out.splitlines() if "handle" in ln]
+    assert len(gaps) == 2 and max(gaps) <= 1.0  # mm
+    for move in ("approach", "twist", "open"):
+        assert read_csv(tmp_path / "qp" / f"{move}.csv").q.shape[1] == 7
+    assert (tmp_path / "qp" / "path.png").is_file() and (tmp_path / "summary.json").is_file()
+
+
+def test_compare_pinv_qp_shows_the_limit_violation(tmp_path):
+    results = run_example("compare_pinv_qp", tmp_path)
+    assert max(p.max_limit_violation for p in results["pinv"]) > 1.0  # e1 far below -0.05
+    assert max(p.max_limit_violation for p in results["qp"]) == 0.0
+    assert (tmp_path / "comparison.png").is_file()
+
+
+def test_custom_robot_reaches_its_goals(tmp_path):
+    results = run_example("custom_robot", tmp_path)
+    arm = runpy.run_path(str(EXAMPLES / "custom_robot.py"), run_name="example")["ARM"]
+    for plan in results["qp"]:
+        assert str(plan.status) == "reached"
+        q_last = read_csv(tmp_path / "qp" / "goal2.csv").q[-1]
+    np.testing.assert_allclose(arm.fk(q_last)[:3, 3], results["qp"][1].T_goal[:3, 3], atol=1e-4)
+    assert (tmp_path / "qp" / "joints.png").is_file()
+
+
+@pytest.mark.parametrize("name", ["door_opening", "compare_pinv_qp", "custom_robot"])
+def test_examples_default_to_results(name):
+    source = (EXAMPLES / f"{name}.py").read_text()
+    assert f'"results/examples/{name}"' in source

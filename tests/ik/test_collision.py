@@ -1,0 +1,318 @@
+"""Tests of sclerp_qp.obstacles and sclerp_qp.apps.obstacle_scene: primitives, rows, clearance."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+import sclerp_qp as sq
+from sclerp_qp import robots
+from sclerp_qp.apps.obstacle_scene import (
+    Q_GOAL,
+    Q_START,
+    baxter_obstacle_mjcf,
+    obstacle_task,
+    scene_file,
+)
+from sclerp_qp.errors import InvalidInputError, InvalidObstacleError, UnknownChoiceError
+from sclerp_qp.ik.collision import CLEARANCE_TOLERANCE, SAFETY_MARGIN, ObstacleAvoidance, stack_rows
+from sclerp_qp.robot.obstacles import add_obstacles
+
+CLEARANCE = 0.01
+ROT_Z = np.array([[math.cos(0.7), -math.sin(0.7), 0], [math.sin(0.7), math.cos(0.7), 0], [0, 0, 1]])
+"""A rotation by 0.7 rad about z."""
+
+
+@pytest.fixture(scope="module")
+def arm() -> sq.Robot:
+    return robots.baxter()
+
+
+@pytest.fixture(scope="module")
+def scene_robot() -> sq.Robot:
+    return sq.Robot.from_mjcf(scene_file(), "ee")
+
+
+@pytest.fixture(scope="module")
+def plans(scene_robot):
+    """pinv and qp without obstacles, and qp avoiding the ball, in the obstacle scene."""
+    task = obstacle_task(scene_robot)
+    return {
+        "pinv": sq.plan(scene_robot, task.q_start, task.T_goal, "pinv", obstacles=("ball",)),
+        "free": sq.plan(scene_robot, task.q_start, task.T_goal, "qp"),
+        "avoid": sq.plan(scene_robot, task.q_start, task.T_goal, "qp", obstacles=("ball",)),
+    }
+
+
+def _ball_clearance(robot: sq.Robot, rows: np.ndarray) -> np.ndarray:
+    """Per row, the smallest mj_geomDistance between a robot link and the scene's ball."""
+    model = robot.model
+    data = mujoco.MjData(model)
+    ball = model.geom("ball").id
+    links = [g for g in range(model.ngeom) if model.geom(g).name.endswith("_geom")]
+    out = []
+    for q in rows:
+        data.qpos[robot.qpos_adr] = q
+        mujoco.mj_kinematics(model, data)
+        out.append(min(mujoco.mj_geomDistance(model, data, g, ball, 10.0, None) for g in links))
+    return np.array(out)
+
+
+# --- primitives ----------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("make", "words"),
+    [
+        (lambda: sq.Sphere((0, 0, 0), -0.1), "Sphere radius must be a positive"),
+        (lambda: sq.Sphere((0, 0, 0), 0.0), "Sphere radius must be a positive"),
+        (lambda: sq.Sphere((0, 0, 0), math.nan), "Sphere radius"),
+        (lambda: sq.Sphere((0, math.nan, 0), 0.1), "Sphere center contains NaN"),
+        (lambda: sq.Sphere((0, 0), 0.1), "Sphere center must have shape (3)"),
+        (lambda: sq.Box((0, 0, 0), (0.1, -0.2, 0.1)), "the y half size is -0.2"),
+        (lambda: sq.Box((0, 0, 0), (0.1, 0.2, 0.0)), "the z half size is 0.0"),
+        (lambda: sq.Box((0, 0, 0), (0.1, 0.1, 0.1), np.diag([1, 1, -1])), "det"),
+        (lambda: sq.Box((0, 0, 0), (0.1, 0.1, 0.1), np.eye(2)), "Box rotation must have shape"),
+        (lambda: sq.Capsule((0, 0, 0), (0, 0, 1), -1.0), "Capsule radius"),
+        (lambda: sq.Capsule((0, 0, 0), (0, 0, 0), 0.1), "p0 and p1 coincide"),
+        (lambda: sq.Capsule((0, 0, 0), (0, 0, math.inf), 0.1), "Capsule p1 contains NaN or inf"),
+    ],
+)
+def test_bad_primitive_raises_naming_the_problem(make, words):
+    with pytest.raises(InvalidObstacleError, match=None) as info:
+        make()
+    assert isinstance(info.value, ValueError)
+    assert words in str(info.value)
+
+
+def test_primitives_are_frozen_and_hold_floats():
+    s = sq.Sphere(np.array([0.1, 0.2, 0.3]), 1)
+    assert s.center == (0.1, 0.2, 0.3) and s.radius == 1.0
+    with pytest.raises(AttributeError):
+        s.radius = 2.0  # type: ignore[misc]
+    assert hash(s) == hash(sq.Sphere((0.1, 0.2, 0.3), 1.0))
+
+
+def test_bad_obstacle_option_raises(arm):
+    T = arm.fk(Q_GOAL)
+    with pytest.raises(InvalidObstacleError, match=r"obstacles\[1\] must be a Sphere"):
+        sq.plan(arm, Q_START, T, obstacles=[sq.Sphere((1, 1, 1), 0.1), {"r": 1}])
+    with pytest.raises(InvalidObstacleError, match="two obstacles are named 'a'"):
+        sq.plan(arm, Q_START, T, obstacles=[sq.Sphere((1, 1, 1), 0.1, "a")] * 2)
+    with pytest.raises(InvalidInputError, match="clearance must be >= 0"):
+        sq.plan(arm, Q_START, T, obstacles=[sq.Sphere((1, 1, 1), 0.1)], clearance=-0.01)
+
+
+def test_unknown_scene_geom_lists_the_static_geoms(scene_robot):
+    with pytest.raises(UnknownChoiceError, match="valid choices: ball, scene"):
+        ObstacleAvoidance(scene_robot, ["table"])
+    with pytest.raises(UnknownChoiceError):
+        ObstacleAvoidance(scene_robot, ["w0_geom"])  # a robot geom is no obstacle
+
+
+def test_obstacle_name_clashing_with_a_geom_is_refused(arm):
+    with pytest.raises(InvalidObstacleError, match="'w0_geom' is already a geom"):
+        ObstacleAvoidance(arm, [sq.Sphere((1, 1, 1), 0.1, "w0_geom")])
+
+
+@pytest.mark.parametrize(
+    "obstacle",
+    [
+        sq.Sphere((0.4, 0.5, 0.3), 0.07),
+        sq.Box(
+            (0.5, 0.3, 0.1),
+            (0.05, 0.1, 0.02),
+            ROT_Z,
+        ),
+        sq.Capsule((0.3, 0.6, -0.1), (0.5, 0.2, 0.4), 0.03),
+    ],
+)
+def test_spec_geom_and_mjcf_attributes_agree(arm, obstacle):
+    """The geom added to the planning model and the one written to MJCF are the same solid."""
+    spec = arm.spec
+    add_obstacles(spec, [obstacle])
+    m_spec = spec.compile()
+    xml = arm.to_mjcf().replace(
+        "</worldbody>",
+        "<geom name='x' "
+        + " ".join(f"{k}='{v}'" for k, v in obstacle.mjcf().items())
+        + " /></worldbody>",
+    )
+    m_xml = mujoco.MjModel.from_xml_string(xml)
+    rng = np.random.default_rng(3)
+    for q in rng.uniform(arm.lower, arm.upper, (5, arm.n)):
+        dists = []
+        for m, name in ((m_spec, "obstacle0"), (m_xml, "x")):
+            d = mujoco.MjData(m)
+            d.qpos[arm.qpos_adr] = q
+            mujoco.mj_kinematics(m, d)
+            dists.append(
+                mujoco.mj_geomDistance(m, d, m.geom("w0_geom").id, m.geom(name).id, 9, None)
+            )
+        assert dists[0] == pytest.approx(dists[1], abs=1e-9)
+
+
+# --- distances and rows --------------------------------------------------------------------------
+
+
+def test_sphere_distance_matches_the_segment_formula(arm):
+    """Capsule-sphere distance = |segment to centre| - r_capsule - r_sphere."""
+    c = np.array([0.45, 0.35, 0.25])
+    avoid = ObstacleAvoidance(arm, [sq.Sphere(c, 0.05)])
+    q = np.array([0.2, -0.3, 0.1, 0.8, -0.2, 0.4, 0.3])
+    got = {g.robot_geom: g.distance for g in avoid.distances(q)}
+    m, d = avoid.model, avoid.data
+    g = m.geom("w0_geom").id
+    axis = d.geom_xmat[g].reshape(3, 3)[:, 2]
+    a, b = d.geom_xpos[g] - m.geom_size[g, 1] * axis, d.geom_xpos[g] + m.geom_size[g, 1] * axis
+    t = np.clip((c - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
+    expected = np.linalg.norm(a + t * (b - a) - c) - m.geom_size[g, 0] - 0.05
+    assert got["w0_geom"] == pytest.approx(expected, abs=1e-9)
+
+
+def test_rows_predict_the_distance_change(arm):
+    """d(q + dq) - d(q) = -G dq to first order, for obstacle and self-collision rows."""
+    q = np.array([0.3, -0.6, 0.2, 2.2, 0.1, 1.6, 0.0])  # wrist folded back near the upper arm
+    m_probe = ObstacleAvoidance(arm, [])
+    m_probe._set(q)
+    c = m_probe.data.geom_xpos[m_probe.model.geom("e1_geom").id] + [0.0, 0.0, 0.1]
+    avoid = ObstacleAvoidance(arm, [sq.Sphere(c, 0.04)], margin=0.3)
+    G, h = avoid(q)
+    assert G.shape[1] == arm.n and len(G) == len(h)
+    rng = np.random.default_rng(0)
+    eps = 1e-6
+    pairs = [(a, b) for a, b in avoid._pairs]
+
+    def near(qq):
+        avoid._set(qq)
+        out = [mujoco.mj_geomDistance(avoid.model, avoid.data, a, b, 0.3, None) for a, b in pairs]
+        return np.array(out)
+
+    d0 = near(q)
+    active = d0 < 0.3
+    assert active.sum() == len(G)
+    assert np.allclose(h, avoid.gain * (d0[active] - avoid.clearance - avoid.safety))
+    for _ in range(3):
+        dq = rng.normal(size=arm.n)
+        change = (near(q + eps * dq) - near(q - eps * dq))[active] / (2 * eps)
+        assert np.allclose(change, -G @ dq, atol=1e-5)
+
+
+def test_self_collision_skips_links_that_meet_at_a_joint(arm):
+    avoid = ObstacleAvoidance(arm, [])
+    names = {(avoid.model.geom(a).name, avoid.model.geom(b).name) for a, b in avoid._pairs}
+    assert ("e0_geom", "w0_geom") not in names  # upper arm and forearm meet at the elbow
+    assert ("s0_geom", "w2_geom") in names
+    assert avoid(np.zeros(arm.n)) is None  # stretched out: nothing within the margin
+
+
+def test_stack_rows_concatenates():
+    one = lambda q: (np.ones((1, 2)), np.array([1.0]))  # noqa: E731
+    none = lambda q: None  # noqa: E731
+    G, h = stack_rows(one, None, none, one)(np.zeros(2))
+    assert G.shape == (2, 2) and h.tolist() == [1.0, 1.0]
+    assert stack_rows(None, one) is one
+    assert stack_rows(none, none)(np.zeros(2)) is None
+
+
+# --- the obstacle scene --------------------------------------------------------------------------
+
+
+def test_scene_file_equals_the_generator():
+    assert scene_file().read_text() == baxter_obstacle_mjcf()
+
+
+def test_unobstructed_paths_go_through_the_ball(scene_robot, plans):
+    for name in ("pinv", "free"):
+        clearance = _ball_clearance(scene_robot, plans[name].q)
+        assert clearance.min() < -0.05, name  # deep inside the ball, not grazing it
+        assert clearance[0] > 0.03 and clearance[-1] > 0.03  # start and goal are clear
+    pinv = plans["pinv"]
+    assert pinv.status is sq.Status.BLOCKED and not pinv.success
+    assert pinv.min_clearance == pytest.approx(_ball_clearance(scene_robot, pinv.q).min())
+    assert "obstacle 'ball' blocks the path" in pinv.message
+    assert plans["free"].min_clearance is None
+
+
+def test_avoiding_path_keeps_the_clearance_and_reaches(scene_robot, plans):
+    res = plans["avoid"]
+    assert res.success and res.status is sq.Status.REACHED, res.message
+    clearance = _ball_clearance(scene_robot, res.q)
+    assert clearance.min() >= CLEARANCE - CLEARANCE_TOLERANCE
+    assert clearance.min() < CLEARANCE + SAFETY_MARGIN + 1e-3  # it had to go around
+    assert res.min_clearance == pytest.approx(clearance.min(), abs=1e-12)
+    assert res.closest_pair == ("w0_geom", "ball")  # the forearm, as in the unobstructed path
+    assert res.max_deviation_position <= 2e-4  # the elbow went around, the hand stayed on the screw
+
+
+def test_primitive_on_the_plain_arm_equals_the_scene_geom(arm, plans):
+    task = obstacle_task(arm)
+    res = sq.plan(arm, task.q_start, task.T_goal, obstacles=[task.obstacle])
+    assert res.success
+    assert np.allclose(res.q, plans["avoid"].q, atol=1e-9)
+    assert res.closest_pair == plans["avoid"].closest_pair
+
+
+def test_obstacle_covering_the_goal_is_blocked(arm):
+    task = obstacle_task(arm)
+    cover = sq.Sphere(task.T_goal[:3, 3], 0.05, name="cover")
+    res = sq.plan(arm, task.q_start, task.T_goal, obstacles=[cover], ik_samples=2)
+    assert res.status is sq.Status.BLOCKED and not res.success
+    assert "obstacle 'cover'" in res.message and "row" in res.message
+    assert res.closest_pair[1] == "cover"
+    assert res.repair != "joint_space"  # the last resort would ignore the obstacle
+    assert res.min_clearance >= 0.01 - 1e-4  # every row kept its clearance; it stopped short
+
+
+def test_start_inside_an_obstacle_is_blocked_not_an_exception(arm):
+    q0 = np.array(Q_START)
+    inside = sq.Sphere(arm.fk(q0)[:3, 3], 0.05)
+    res = sq.plan(arm, q0, arm.fk(Q_GOAL), obstacles=[inside], repair=False)
+    assert res.status is sq.Status.BLOCKED and not res.success
+    assert res.min_clearance < 0.0 and "from row 0" in res.message
+
+
+# --- the benchmark -------------------------------------------------------------------------------
+
+
+def test_bench_quick_writes_its_table(tmp_path):
+    from sclerp_qp.apps.bench import obstacles as bench
+
+    bench.run(out_dir=tmp_path, quick=True)
+    text = (tmp_path / "bench_obstacles.md").read_text()
+    assert "| baxter | midpoint | qp, avoiding |" in text
+    record = json.loads((tmp_path / "bench_obstacles.json").read_text())
+    lines = {(s["arm"], s["set"], s["column"]): s for s in record["summary"]}
+    for (arm, ball_set, column), s in lines.items():
+        if column == "qp, avoiding":
+            assert s["colliding"] == 0 and s["clearance_mm_min"] >= 9.9, (arm, ball_set)
+        else:  # every ball sits on the unobstructed path
+            assert s["colliding"] == s["cases"] and s["clearance_mm_min"] < 0.0, (arm, column)
+
+
+def test_door_leaf_of_the_door_scene_is_an_obstacle():
+    """A scene geom on a body with its own joint (the leaf on door_hinge) is a static obstacle."""
+    from sclerp_qp.apps.door import seed_task
+    from sclerp_qp.apps.scenes import scene_path
+
+    robot = sq.Robot.from_mjcf(scene_path("baxter_door.xml"), "ee")
+    avoid = ObstacleAvoidance(robot, ["scene"])
+    assert set(avoid.obstacle_names) == {"floor", "door_leaf", "knob_shaft", "knob_grip"}
+    task = seed_task()
+    res = sq.plan(robot, task.q_start, task.goals[0], obstacles=("door_leaf",), clearance=0.005)
+    assert res.success and res.closest_pair == ("w2_geom", "door_leaf")
+    assert res.min_clearance >= 0.005 - CLEARANCE_TOLERANCE
+
+
+def test_example_writes_its_figures(tmp_path):
+    import runpy
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "obstacle_avoidance.py"
+    plans = runpy.run_path(str(path), run_name="example")["main"](str(tmp_path))
+    assert plans["qp, avoiding"].success and plans["qp, no ball"].min_clearance is None
+    assert (tmp_path / "paths.png").is_file() and (tmp_path / "clearance.png").is_file()
