@@ -29,8 +29,9 @@ from .geometry.screw import (
     screw_distance,
 )
 from .ik.collision import ObstacleAvoidance
-from .planning.planner import METHODS, PlanOptions, plan, plan_sequence
-from .planning.result import LimitViolation, PlanResult, Status
+from .planning.options import PlanOptions
+from .planning.planner import METHODS, plan, plan_sequence
+from .planning.result import LimitViolation, PlanResult, Repair, Status
 from .robot import bundled as robots
 from .robot import dh
 from .robot.obstacles import Box, Capsule, Sphere
@@ -51,6 +52,7 @@ __all__ = [
     "ObstacleAvoidance",
     "PlanOptions",
     "PlanResult",
+    "Repair",
     "Robot",
     "SclerpQPError",
     "ScrewDistance",

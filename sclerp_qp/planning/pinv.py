@@ -5,7 +5,20 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from ..geometry.dualquat import (
+    dq_conj,
+    dq_from_transform,
+    dq_mul,
+    dq_pow,
+    dq_to_pose,
+    dq_to_transform,
+)
+from ..geometry.screw import get_schedule, screw_distance
+from ..geometry.se3 import pose_error
 from ..geometry.so3 import hat
+from ..robot.kinematic import Kinematic
+from .context import Outcome
+from .options import PlanOptions
 
 
 def quat_rate_jacobian(Q: NDArray) -> NDArray:
@@ -38,3 +51,46 @@ def pinv_step(J_s: NDArray, gamma: NDArray, gamma_next: NDArray, beta: float = 1
     """
     B = np.linalg.pinv(J_s) @ gamma_jacobian(gamma)
     return beta * (B @ (gamma_next - gamma))
+
+
+def _gamma(A: NDArray) -> NDArray:
+    """The seed's ``gamma = [p; Q]`` of a unit dual quaternion."""
+    p, Q = dq_to_pose(A)
+    return np.concatenate([p, Q])
+
+
+def plan_pinv(robot: Kinematic, q0: NDArray, T_goal: NDArray, opts: PlanOptions) -> Outcome:
+    """The seed's steps 0-7; limits are not enforced (the result checks them)."""
+    schedule = get_schedule(opts.schedule)
+    A_f = dq_from_transform(T_goal)
+    q = q0.copy()
+    T = robot.kinematics(q)[0]
+    initial = screw_distance(T, T_goal)
+    tau = schedule.initial_tau
+    rows = [q.copy()]
+    for _ in range(opts.max_iterations):
+        if close(T, T_goal, opts):
+            return Outcome(rows, len(rows) - 1)
+        A = dq_from_transform(T)
+        A_next = dq_mul(A, dq_pow(dq_mul(dq_conj(A), A_f), tau))
+        gamma, gamma_next = _gamma(A), _gamma(A_next)
+        if gamma[3:] @ gamma_next[3:] < 0.0:
+            gamma_next[3:] *= -1.0
+        q = q + pinv_step(robot.kinematics(q)[1], gamma, gamma_next, opts.beta)
+        if not np.all(np.isfinite(q)):
+            note = "the pseudo-inverse step diverged (non-finite joint values)"
+            return Outcome(rows, len(rows) - 1, note=note)
+        step = screw_distance(T, dq_to_transform(A_next))
+        T = robot.kinematics(q)[0]
+        rows.append(q.copy())
+        tau = schedule.next_tau(tau, screw_distance(T, T_goal), initial, step)
+    return Outcome(rows, len(rows) - 1, exhausted=not close(T, T_goal, opts))
+
+
+def close(T: NDArray, T_goal: NDArray, opts: PlanOptions) -> bool:
+    """True if ``T`` is within the tolerances of ``T_goal``."""
+    e = pose_error(T, T_goal)
+    return bool(
+        np.linalg.norm(e[:3]) <= opts.position_tolerance
+        and np.linalg.norm(e[3:]) <= opts.orientation_tolerance
+    )

@@ -35,6 +35,30 @@ class Status(str, Enum):
         return self.value
 
 
+class Repair(str, Enum):
+    """How the ``qp`` planner repaired a path the limits blocked (see :mod:`.repairs`).
+
+    Attributes:
+        NONE: No repair: the screw was followed as it is (or ``pinv``).
+        NULL_SPACE: The screw tracked again with the redundancy steered toward a goal
+            configuration (on the screw within the tolerances).
+        DAMPED: Damped least squares: the hand lags where a singularity asks for unbounded speed.
+        PATH: The whole-path optimiser: the closest limit-respecting path to the screw it found.
+        BLEND: The screw as a soft task beside a posture on the joint line to a goal configuration.
+        JOINT_SPACE: A straight joint-space move; the screw is abandoned.
+    """
+
+    NONE = "none"
+    NULL_SPACE = "null_space"
+    DAMPED = "damped"
+    PATH = "path"
+    BLEND = "blend"
+    JOINT_SPACE = "joint_space"
+
+    def __str__(self) -> str:
+        return self.value
+
+
 @dataclass(frozen=True)
 class LimitViolation:
     """The worst excursion of one joint outside its limits along a path.
@@ -85,8 +109,8 @@ class PlanResult:
         max_joint_step: The largest change of any joint between consecutive rows (rad or m).
         iterations: Solver iterations spent (one per row for ``pinv``; QP solves for ``qp``).
         seconds: Wall-clock time of the plan.
-        repair: What the planner did when the screw path could not be followed: ``"none"``,
-            ``"null_space"``, ``"damped"``, ``"blend"`` or ``"joint_space"``.
+        repair: What the planner did when the screw path could not be followed (a
+            :class:`Repair`, equal to its string value: ``"none"``, ``"null_space"``, ...).
         message: A sentence for the user: what happened and, where it failed, why.
         min_clearance: The smallest distance between a robot geom and an obstacle (m), or None
             when no obstacles were given.
@@ -109,7 +133,7 @@ class PlanResult:
     max_joint_step: float
     iterations: int
     seconds: float
-    repair: str = "none"
+    repair: Repair = Repair.NONE
     message: str = ""
     min_clearance: float | None = None
     closest_pair: tuple[str, str] | None = None

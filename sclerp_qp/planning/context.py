@@ -1,0 +1,94 @@
+"""What every stage of one ``qp`` plan shares: the robot, the options, the row bounds and the QP."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..ik.multistart import IkSolution
+from ..ik.qp import QpWeights
+from ..robot.kinematic import Kinematic
+from .options import PlanOptions
+from .result import Repair
+
+
+class RowSolver(Protocol):
+    """The differential-IK QP of one row (see :class:`sclerp_qp.ik.row_qp.RowQP`)."""
+
+    def solve(
+        self,
+        q: NDArray,
+        T_target: NDArray,
+        lo: NDArray,
+        hi: NDArray,
+        posture: NDArray | None = None,
+        weights: QpWeights | None = None,
+    ) -> NDArray | None: ...
+
+    def inequalities(self, q: NDArray) -> tuple[NDArray, NDArray] | None: ...
+
+
+class RowBox(NamedTuple):
+    """The joint box of one row: the limits intersected with the step bound around the row."""
+
+    lo: NDArray
+    hi: NDArray
+
+
+class Bounds(NamedTuple):
+    """The joint limits (a hair inside) and the per-row step bound of a plan."""
+
+    lower: NDArray
+    upper: NDArray
+    step: NDArray
+
+    @classmethod
+    def of(cls, robot: Kinematic, max_step: float) -> Bounds:
+        """Joint i moves at most ``max_step * v_i / max(v)`` a row (v the velocity limits)."""
+        v = np.asarray(robot.velocity_limits, dtype=float)
+        margin = 1e-9 * (robot.upper - robot.lower)
+        return cls(robot.lower + margin, robot.upper - margin, max_step * v / v.max())
+
+    def box(self, q: NDArray) -> RowBox:
+        """The box of the row after ``q``: the limits intersected with the step around ``q``."""
+        return RowBox(np.maximum(self.lower, q - self.step), np.minimum(self.upper, q + self.step))
+
+
+@dataclass(frozen=True)
+class PlanContext:
+    """One ``qp`` plan's shared state; the options stay what the user passed.
+
+    Attributes:
+        robot: The robot.
+        opts: The validated options.
+        bounds: The joint limits and per-row step bound.
+        row: The row QP (default tasks, the user's mink tasks and limits, obstacle rows).
+        guarded: True when rows carry extra constraints (obstacles, user limits), so that a
+            joint-space move, which ignores them, is not an option.
+    """
+
+    robot: Kinematic
+    opts: PlanOptions
+    bounds: Bounds
+    row: RowSolver
+    guarded: bool
+
+    def admissible(self, q: NDArray) -> bool:
+        """True if ``q`` satisfies the extra rows with ``dq = 0`` (e.g. keeps its clearance)."""
+        rows = self.row.inequalities(q)
+        return rows is None or bool(np.all(rows[1] >= 0.0))
+
+
+@dataclass
+class Outcome:
+    """What a method hands to the result: its rows and its own account of them."""
+
+    rows: list[NDArray]
+    iterations: int
+    repair: Repair = Repair.NONE
+    note: str = ""
+    closest: IkSolution | None = None
+    exhausted: bool = False

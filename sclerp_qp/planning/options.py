@@ -1,0 +1,92 @@
+"""The options of a plan, validated: what the user passed, nothing the planner derives."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import mink
+import numpy as np
+
+from ..errors import InvalidInputError, UnknownChoiceError
+from ..geometry.screw import get_schedule
+from ..ik.qp import QpWeights, check_solver
+from ..robot.obstacles import check_obstacles
+from .result import Repair
+
+DEFAULT_REPAIRS: tuple[str, ...] = ("null_space", "damped", "blend", "joint_space")
+"""The repairs tried, in order, when the limits block the screw (see :mod:`.repairs`)."""
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """Options of :func:`~sclerp_qp.plan`, with defaults a user can trust.
+
+    Attributes:
+        position_tolerance: The goal is reached within this position error (m).
+        orientation_tolerance: And within this orientation error (rad).
+        max_step: The most any joint may move between two rows (rad or m). The robot's velocity
+            limits scale it per joint: joint i moves at most ``max_step * v_i / max(v)``.
+        solver: The qpsolvers backend of the ``qp`` method (``"daqp"``, ``"osqp"``, ...).
+        max_iterations: The iteration budget (``pinv``: rows; ``qp``: QP solves per attempt).
+        schedule: The tau schedule of ``pinv``: ``"seed"`` or ``"kinlib"``.
+        beta: The step gain of ``pinv`` (the seed: 1).
+        repair: Whether ``qp`` may repair a path the limits block.
+        repairs: Which repairs ``qp`` tries, in order (names of :class:`Repair` members).
+        ik_samples: Random starts of the multi-start IK the repairs use (escalated before a goal
+            is called unreachable).
+        seed: Seed of the random starts, for reproducible plans.
+        weights: The QP weights.
+        tasks: Extra ``mink.Task`` objects added to the objective of every ``qp`` row (built on
+            ``robot.model``).
+        limits: Extra ``mink.Limit`` objects added to the hard constraints of every ``qp`` row,
+            with ``dt = 1``: a row is one time unit.
+        obstacles: :class:`~sclerp_qp.Sphere`, ``Box``, ``Capsule`` primitives (base frame, metres)
+            and names of static geoms of the robot's model (``"scene"`` for all of them); ``qp``
+            keeps every robot geom ``clearance`` from each (and non-adjacent links from each
+            other), and the result reports the clearance of every method's path.
+        clearance: The distance (m) to keep from the obstacles, >= 0.
+    """
+
+    position_tolerance: float = 1e-4
+    orientation_tolerance: float = 1e-3
+    max_step: float = 0.1
+    solver: str = "daqp"
+    max_iterations: int = 10_000
+    schedule: str = "seed"
+    beta: float = 1.0
+    repair: bool = True
+    repairs: tuple[str, ...] = DEFAULT_REPAIRS
+    ik_samples: int = 12
+    seed: int = 0
+    weights: QpWeights = field(default_factory=QpWeights)
+    tasks: Sequence[mink.Task] = ()
+    limits: Sequence[mink.Limit] = ()
+    obstacles: tuple = ()
+    clearance: float = 0.01
+
+    def validated(self) -> PlanOptions:
+        """Return self after checking every field; raise naming the first bad one."""
+        for name in ("position_tolerance", "orientation_tolerance", "max_step", "beta"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0.0):
+                raise InvalidInputError(f"{name} must be a positive number, got {value!r}")
+        if self.max_iterations < 1:
+            raise InvalidInputError(f"max_iterations must be >= 1, got {self.max_iterations}")
+        check_solver(self.solver)
+        get_schedule(self.schedule)
+        if not (np.isfinite(self.clearance) and self.clearance >= 0.0):
+            raise InvalidInputError(f"clearance must be >= 0 (m), got {self.clearance!r}")
+        check_obstacles(self.obstacles)
+        names = [r.value for r in Repair if r is not Repair.NONE]
+        repairs = [self.repairs] if isinstance(self.repairs, str) else list(self.repairs)
+        for name in repairs:
+            if name not in names or isinstance(self.repairs, str):
+                raise UnknownChoiceError("repair", name, names)
+        kinds = (("tasks", self.tasks, mink.Task), ("limits", self.limits, mink.Limit))
+        for kind, items, base in kinds:
+            if isinstance(items, base) or not all(isinstance(x, base) for x in items):
+                raise InvalidInputError(
+                    f"{kind} must be a sequence of mink.{base.__name__} objects, got {items!r}"
+                )
+        return self

@@ -1,0 +1,26 @@
+"""The repairs of a path the limits block, one class a repair (see :mod:`.base`).
+
+A new repair is one new class with a ``kind`` and a ``run`` method, registered in
+:data:`REPAIRS`; ``PlanOptions.repairs`` chooses and orders them by name.
+"""
+
+from __future__ import annotations
+
+from types import MappingProxyType
+
+from ..result import Repair
+from .base import Candidate, RepairProblem, RepairStrategy
+from .blend import BlendRepair
+from .damped import DampedRepair
+from .joint_space import JointSpaceRepair
+from .null_space import NullSpaceRepair
+
+REPAIRS: MappingProxyType[str, RepairStrategy] = MappingProxyType(
+    {
+        r.kind.value: r
+        for r in (NullSpaceRepair(), DampedRepair(), BlendRepair(), JointSpaceRepair())
+    }
+)
+"""Every repair by name."""
+
+__all__ = ["REPAIRS", "Candidate", "Repair", "RepairProblem", "RepairStrategy"]

@@ -1,0 +1,78 @@
+"""The repair interface: one class a repair, tried in the order of ``PlanOptions.repairs``.
+
+When the limits block the screw, the planner builds one :class:`RepairProblem` (the blocked
+attempt and the goal configurations a multi-start IK found inside the limits) and hands it to
+each repair in turn. A repair returns a :class:`Candidate` path or None. The planner keeps the
+reached candidate closest to the screw and stops at the first one that lies on it; a
+*fallback* repair runs only when no repair before it reached the goal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar, NamedTuple, Protocol
+
+from numpy.typing import NDArray
+
+from ...ik.multistart import IkSolution
+from ..context import PlanContext
+from ..result import Repair
+from ..tracker import Track
+
+
+class Candidate(NamedTuple):
+    """A repaired path.
+
+    Attributes:
+        rows: The joint rows, ``rows[0] = q_start``.
+        repair: The repair that made it.
+        iterations: QP solves spent.
+        reached: True if the repair's own rows reach ``T_goal`` (the planner checks it by FK).
+        note: What the repair wants the user to know, or "".
+    """
+
+    rows: list[NDArray]
+    repair: Repair
+    iterations: int
+    reached: bool
+    note: str = ""
+
+    @classmethod
+    def of(cls, track: Track, repair: Repair) -> Candidate:
+        """The candidate of a tracking attempt."""
+        return cls(track.rows, repair, track.iterations, track.done)
+
+
+@dataclass
+class RepairProblem:
+    """What every repair of one blocked plan sees.
+
+    Attributes:
+        ctx: The plan's robot, options, bounds and row QP.
+        q_start: The start configuration.
+        T_start: ``T_world_ee`` at ``q_start``.
+        T_goal: The goal pose ``T_world_ee``.
+        blocked: The first tracking attempt, which stopped where the screw is blocked.
+        goals: Goal configurations inside the limits (and the extra constraints), nearest to
+            ``q_start`` first (max-norm).
+        tried: The reached candidates of the repairs run so far (initialisations for later ones).
+    """
+
+    ctx: PlanContext
+    q_start: NDArray
+    T_start: NDArray
+    T_goal: NDArray
+    blocked: Track
+    goals: list[IkSolution]
+    tried: list[Candidate] = field(default_factory=list)
+
+
+class RepairStrategy(Protocol):
+    """One repair: a class with its :class:`Repair` kind and a ``run`` method."""
+
+    kind: ClassVar[Repair]
+    fallback: ClassVar[bool]
+
+    def run(self, problem: RepairProblem) -> Candidate | None:
+        """A repaired path for ``problem``, or None when this repair does not apply."""
+        ...

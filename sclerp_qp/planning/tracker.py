@@ -1,0 +1,221 @@
+"""The screw tracker: rows along ``T(tau) = sclerp(T_start, T_goal, tau)``, each a row QP.
+
+Each row targets the next tau; up to four QP solves (the row's displacement bounded by the
+per-joint step) drive the pose error within the tolerances (a third of them at the goal). A target
+that cannot be reached halves the tau increment and is retried from the same row; six halvings
+mean the screw is blocked there. The repairs (:mod:`.repairs`) reuse the pieces: :func:`reach`
+(one row), :func:`converge` (rows onto a fixed pose) and :func:`joint_line`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..geometry.screw import ScrewMotion, screw_distance
+from ..geometry.se3 import point_jacobian, pose_error
+from ..ik.qp import QpWeights
+from .context import PlanContext, RowBox
+
+ESCAPES = 6
+"""Escape rows a blocked, steered tracker may take before it gives up."""
+
+
+@dataclass
+class Track:
+    """The outcome of one tracking attempt: its rows, how far along the screw, QP solves spent."""
+
+    rows: list[NDArray]
+    tau: float
+    iterations: int
+
+    @property
+    def done(self) -> bool:
+        """True if the rows reach the goal."""
+        return self.tau >= 1.0
+
+
+class Row(NamedTuple):
+    """One row's attempt: the configuration, whether it reached the target, and its cost."""
+
+    q: NDArray
+    ok: bool
+    solves: int
+    error_before: float
+    error_after: float
+
+
+def screw_rows(T_start: NDArray, T_goal: NDArray) -> int:
+    """Rows that put consecutive targets at most 1 cm and 0.03 rad apart."""
+    dist = screw_distance(T_start, T_goal)
+    return int(np.ceil(max(1.0, dist.translation / 0.01, dist.angle / 0.03)))
+
+
+def track(
+    ctx: PlanContext,
+    q0: NDArray,
+    T_start: NDArray,
+    T_goal: NDArray,
+    q_goal: NDArray | None = None,
+) -> Track:
+    """Follow ``sclerp(T_start, T_goal, tau)`` from ``q0``; stop at tau = 1 or where it sticks.
+
+    With a goal configuration ``q_goal`` the redundancy is steered toward it (a posture term
+    projected into the task's null space), and a blocked screw gets up to :data:`ESCAPES` escape
+    rows: hold the current target while pulling the posture toward ``q_goal`` with a growing
+    weight, which can get an arm out of a stretched or limit-pinned start.
+    """
+    opts = ctx.opts
+    tol_path = (opts.position_tolerance, opts.orientation_tolerance)
+    tol_goal = (0.3 * opts.position_tolerance, 0.3 * opts.orientation_tolerance)
+    motion = ScrewMotion.between(T_start, T_goal)
+    dtau_max = 1.0 / screw_rows(T_start, T_goal)
+    dtau, escapes = dtau_max, 0
+    q, tau, iterations = q0.copy(), 0.0, 0
+    rows = [q.copy()]
+    if q_goal is not None:
+        rows += self_motion(ctx, q0, T_start, q_goal)
+        q = rows[-1].copy()
+    while tau < 1.0 and iterations < opts.max_iterations:
+        tau_next = min(1.0, tau + dtau)
+        box = ctx.bounds.box(q)
+        T_target = motion.at(tau_next)
+        tol = tol_goal if tau_next >= 1.0 else tol_path
+        row = reach(ctx, q, T_target, box, tol, q_goal)
+        if not row.ok and q_goal is not None:
+            row = reach(ctx, q, T_target, box, tol, None)
+        iterations += row.solves
+        if row.ok:
+            q, tau = row.q, tau_next
+            rows.append(q.copy())
+            dtau, escapes = min(dtau_max, 1.5 * dtau), 0
+        elif escapes and row.error_after < 0.9 * row.error_before:
+            q = row.q  # off the screw after an escape: a row that closes part of the gap
+            rows.append(q.copy())
+        elif dtau > dtau_max / 64.0:
+            dtau *= 0.5
+        elif q_goal is not None and escapes < ESCAPES:
+            q = escape(ctx, q, motion.at(tau), box, q_goal, 1e-3 * 2.0**escapes)
+            rows.append(q.copy())
+            iterations += 1
+            dtau, escapes = dtau_max, escapes + 1
+        else:
+            break
+    return Track(rows, tau, iterations)
+
+
+def reach(
+    ctx: PlanContext,
+    q_row: NDArray,
+    T_target: NDArray,
+    box: RowBox,
+    tol: tuple[float, float],
+    q_goal: NDArray | None,
+    weights: QpWeights | None = None,
+    max_solves: int = 4,
+) -> Row:
+    """Drive ``T_world_ee`` to ``T_target`` within the row's box; ok if within ``tol``.
+
+    With ``q_goal`` the posture reference is the null-space part of the way to ``q_goal``, scaled
+    to half the row's box so that the box rarely binds (where it binds, the posture would bias
+    the task, and the caller retries without it).
+    """
+    weights = weights or ctx.opts.weights
+    q = q_row
+    error_before = error = np.inf
+    for k in range(max_solves + 1):
+        T, J_s = ctx.robot.kinematics(q)
+        e = pose_error(T, T_target)
+        ep, ew = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
+        error, previous = ep + 0.1 * ew, error
+        if k == 0:
+            error_before = error
+        if ep <= tol[0] and ew <= tol[1]:
+            return Row(q, True, k, error_before, error)
+        if k == max_solves or error > 0.5 * previous:  # the box binds: more solves won't help
+            break
+        posture = None
+        if q_goal is not None:
+            r = null_space(point_jacobian(T, J_s), weights) @ (q_goal - q)
+            half = 0.5 * np.minimum(box.hi - q_row, q_row - box.lo).min()
+            posture = r * min(1.0, half / max(np.abs(r).max(), 1e-12))
+        dq = ctx.row.solve(q, T_target, box.lo - q, box.hi - q, posture, weights)
+        if dq is None:
+            return Row(q, False, k + 1, error_before, error)
+        q = np.clip(q + dq, box.lo, box.hi)
+    return Row(q, False, max_solves, error_before, error)
+
+
+def self_motion(
+    ctx: PlanContext, q0: NDArray, T_hold: NDArray, q_goal: NDArray, max_rows: int = 40
+) -> list[NDArray]:
+    """Rows that hold ``T_hold`` while the redundancy moves toward ``q_goal`` (its null space).
+
+    A stretched arm has a self-motion (upper-arm and forearm rolls are coaxial) that decides which
+    way the elbow will bend; taking it before the screw starts lets the tracker follow the screw
+    on the branch of ``q_goal``. Stops when the null-space part of ``q_goal - q`` stops shrinking.
+    """
+    rows: list[NDArray] = []
+    q, remaining = q0, np.inf
+    for _ in range(max_rows):
+        T, J_s = ctx.robot.kinematics(q)
+        r = null_space(point_jacobian(T, J_s), ctx.opts.weights) @ (q_goal - q)
+        size = float(np.abs(r).max())
+        if size < 1e-3 or size > 0.98 * remaining:
+            break
+        remaining = size
+        box = ctx.bounds.box(q)
+        dq = ctx.row.solve(q, T_hold, box.lo - q, box.hi - q, r)
+        if dq is None:
+            break
+        q = np.clip(q + dq, box.lo, box.hi)
+        rows.append(q.copy())
+    return rows
+
+
+def escape(
+    ctx: PlanContext,
+    q: NDArray,
+    T_hold: NDArray,
+    box: RowBox,
+    q_goal: NDArray,
+    posture: float,
+) -> NDArray:
+    """One row that holds ``T_hold`` as well as it can while pulling the posture to ``q_goal``."""
+    lo, hi = box.lo - q, box.hi - q
+    weights = replace(ctx.opts.weights, posture=posture)
+    dq = ctx.row.solve(q, T_hold, lo, hi, np.clip(q_goal - q, lo, hi), weights)
+    return q if dq is None else np.clip(q + dq, box.lo, box.hi)
+
+
+def converge(
+    ctx: PlanContext, rows: list[NDArray], T_goal: NDArray, iterations: int, max_rows: int
+) -> Track:
+    """Append rows from ``rows[-1]`` that converge on ``T_goal`` (a third of the tolerances)."""
+    tol = (0.3 * ctx.opts.position_tolerance, 0.3 * ctx.opts.orientation_tolerance)
+    q = rows[-1]
+    for _ in range(max_rows):
+        row = reach(ctx, q, T_goal, ctx.bounds.box(q), tol, None)
+        iterations += row.solves
+        if row.solves == 0:
+            return Track(rows, 1.0, iterations)
+        q = row.q
+        rows.append(q.copy())
+        if row.ok:
+            return Track(rows, 1.0, iterations)
+    return Track(rows, 0.0, iterations)
+
+
+def null_space(J: NDArray, weights: QpWeights) -> NDArray:
+    """The projector ``I - J_w^+ J_w`` onto the null space of the weighted task Jacobian."""
+    Jw = weights.task[:, None] * J
+    return np.eye(J.shape[1]) - Jw.T @ np.linalg.solve(Jw @ Jw.T + 1e-10 * np.eye(6), Jw)
+
+
+def joint_line(q_a: NDArray, q_b: NDArray, step: NDArray) -> list[NDArray]:
+    """Rows on the straight joint-space line from ``q_a`` to ``q_b``, each within ``step``."""
+    k = max(1, int(np.ceil(np.max(np.abs(q_b - q_a) / step))))
+    return [q_a + (q_b - q_a) * (i / k) for i in range(k + 1)]
