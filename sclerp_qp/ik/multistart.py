@@ -6,7 +6,9 @@ the joint limits as hard bounds, from several starting configurations (multi-sta
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,6 +32,11 @@ class IkSolution:
     position_error: float
     orientation_error: float
 
+    @property
+    def error(self) -> float:
+        """The remaining error as one figure, position + 0.1 m/rad orientation (m)."""
+        return self.position_error + 0.1 * self.orientation_error
+
     def reaches(self, position_tolerance: float, orientation_tolerance: float) -> bool:
         """True if both errors are within the tolerances."""
         return (
@@ -42,7 +49,7 @@ _STALL = 10
 _IK_WEIGHTS = QpWeights(position=1.0, orientation=0.5, damping=1e-5, posture=0.0)
 
 
-def solve_ik(
+def pose_ik(
     robot: Kinematic,
     T_goal: NDArray,
     q_init: NDArray,
@@ -51,6 +58,7 @@ def solve_ik(
     max_iterations: int = 100,
     within_limits: bool = True,
     solver: str = "daqp",
+    patience: int = _STALL,
 ) -> IkSolution:
     """Iterate the QP from ``q_init`` until ``T_world_ee(q)`` reaches ``T_goal`` or progress stops.
 
@@ -67,9 +75,11 @@ def solve_ik(
         within_limits: Keep every iterate inside ``[lower, upper]``; False solves without limits
             (to tell a goal beyond reach from one that only the limits forbid).
         solver: The QP backend.
+        patience: Give up after this many iterations without a 1% improvement (a start pinned
+            against the limits).
 
     Returns:
-        The last iterate and its errors.
+        The best iterate and its errors.
     """
     lower = robot.lower if within_limits else np.full(robot.n, -np.inf)
     upper = robot.upper if within_limits else np.full(robot.n, np.inf)
@@ -85,7 +95,7 @@ def solve_ik(
             best, best_error = IkSolution(q.copy(), ep, ew), error
         if ep <= position_tolerance and ew <= orientation_tolerance:
             break
-        if stalled >= _STALL:  # pinned against the limits: this start will not get there
+        if stalled >= patience:  # pinned against the limits: this start will not get there
             break
         e[:3] *= min(1.0, 0.2 / max(ep, 1e-12))
         e[3:] *= min(1.0, 0.5 / max(ew, 1e-12))
@@ -129,18 +139,99 @@ def goal_configurations(
     """
     starts = list(seeds) + [rng.uniform(robot.lower, robot.upper) for _ in range(samples)]
     solutions: list[IkSolution] = []
-    closest: IkSolution | None = None
+    attempts = solve_from(
+        robot,
+        T_goal,
+        starts,
+        (position_tolerance, orientation_tolerance),
+        solver,
+        enough,
+        solutions,
+    )
+    return solutions, min(attempts, key=lambda s: s.position_error)
+
+
+def solve_from(
+    robot: Kinematic,
+    T_goal: NDArray,
+    starts: Sequence[NDArray],
+    tol: tuple[float, float],
+    solver: str,
+    enough: int,
+    solutions: list[IkSolution],
+    **ik: int,
+) -> list[IkSolution]:
+    """Solve from each start; add distinct solutions to ``solutions``; return every attempt.
+
+    Stops once ``solutions`` holds ``enough``; ``ik`` goes to :func:`pose_ik`.
+    """
+    attempts = []
     for q0 in starts:
-        sol = solve_ik(
-            robot, T_goal, q0, 0.1 * position_tolerance, 0.1 * orientation_tolerance, solver=solver
-        )
-        if closest is None or sol.position_error < closest.position_error:
-            closest = sol
-        if sol.reaches(position_tolerance, orientation_tolerance) and not any(
-            np.abs(sol.q - s.q).max() < 1e-3 for s in solutions
-        ):
+        sol = pose_ik(robot, T_goal, q0, 0.1 * tol[0], 0.1 * tol[1], solver=solver, **ik)
+        attempts.append(sol)
+        if sol.reaches(*tol) and not any(np.abs(sol.q - s.q).max() < 1e-3 for s in solutions):
             solutions.append(sol)
             if len(solutions) >= enough:
                 break
-    assert closest is not None
-    return solutions, closest
+    return attempts
+
+
+class GoalSearch(NamedTuple):
+    """What the escalating goal IK found.
+
+    Attributes:
+        solutions: Distinct configurations inside the limits that reach the goal.
+        closest: The attempt with the smallest error (a solution if any).
+        starts: How many IK starts were tried (and polished), which is what "not found" rests on.
+    """
+
+    solutions: list[IkSolution]
+    closest: IkSolution
+    starts: int
+
+
+ESCALATION = 8
+"""The second stage draws this many times ``samples`` further random starts (at least 64)."""
+
+
+def find_goal_configurations(
+    robot: Kinematic,
+    T_goal: NDArray,
+    seeds: list[NDArray],
+    samples: int,
+    rng: np.random.Generator,
+    position_tolerance: float,
+    orientation_tolerance: float,
+    solver: str = "daqp",
+    extra_seeds: Sequence[NDArray] = (),
+) -> GoalSearch:
+    """Goal configurations inside the limits, escalating before it reports none.
+
+    1. :func:`goal_configurations` from ``seeds`` and ``samples`` random starts.
+    2. If none reaches the goal: the limit-free IK solution from the closest attempt, clipped into
+       the limits, the ``extra_seeds`` (e.g. rows of the blocked path) and
+       ``max(64, ESCALATION * samples)`` further random starts.
+    3. If still none: the four closest attempts polished with 500 iterations and no stall test
+       (Levenberg-Marquardt steps inside the box), which finishes goals pinned against limits.
+
+    A goal is called unreachable only after all of this, and :attr:`GoalSearch.starts` says how
+    many starts that was.
+    """
+    tol = (position_tolerance, orientation_tolerance)
+    solutions: list[IkSolution] = []
+    stage1 = list(seeds) + [rng.uniform(robot.lower, robot.upper) for _ in range(samples)]
+    attempts = solve_from(robot, T_goal, stage1, tol, solver, 4, solutions)
+    if not solutions:
+        nearest = min(attempts, key=IkSolution.error.fget)
+        free = pose_ik(robot, T_goal, nearest.q, within_limits=False, solver=solver)
+        draws = max(64, ESCALATION * samples)
+        stage2 = [np.clip(free.q, robot.lower, robot.upper), *extra_seeds]
+        stage2 += [rng.uniform(robot.lower, robot.upper) for _ in range(draws)]
+        attempts += solve_from(robot, T_goal, stage2, tol, solver, 4, solutions)
+    if not solutions:
+        stage3 = [a.q for a in sorted(attempts, key=IkSolution.error.fget)[:4]]
+        attempts += solve_from(
+            robot, T_goal, stage3, tol, solver, 1, solutions, max_iterations=500, patience=500
+        )
+    closest = solutions[0] if solutions else min(attempts, key=IkSolution.error.fget)
+    return GoalSearch(solutions, closest, len(attempts))

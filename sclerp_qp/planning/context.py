@@ -8,10 +8,11 @@ from typing import NamedTuple, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from ..ik.multistart import IkSolution
+from ..ik.multistart import GoalSearch
 from ..ik.qp import QpWeights
 from ..robot.kinematic import Kinematic
 from .options import PlanOptions
+from .reach import ForcedDeviation
 from .result import Repair
 
 
@@ -90,5 +91,6 @@ class Outcome:
     iterations: int
     repair: Repair = Repair.NONE
     note: str = ""
-    closest: IkSolution | None = None
+    search: GoalSearch | None = None
+    forced: ForcedDeviation | None = None
     exhausted: bool = False

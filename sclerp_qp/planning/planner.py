@@ -26,8 +26,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._checks import as_transform
 from ..errors import InvalidConfigurationError, InvalidInputError, UnknownChoiceError
+from ..geometry.screw import ScrewMotion
 from ..ik.collision import ObstacleAvoidance, blocked_message
-from ..ik.multistart import IkSolution, goal_configurations, solve_ik
+from ..ik.multistart import GoalSearch, find_goal_configurations, pose_ik
 from ..ik.qp import LegacyRowQP
 from ..robot.kinematic import Kinematic
 from ..robot.obstacles import check_obstacles
@@ -35,6 +36,7 @@ from .context import Bounds, Outcome, PlanContext
 from .evaluate import evaluate_path, screw_deviation
 from .options import PlanOptions
 from .pinv import plan_pinv
+from .reach import screw_reach
 from .repairs import REPAIRS, Candidate, RepairProblem
 from .result import PlanResult, Repair, Status
 from .tracker import joint_line, track
@@ -158,7 +160,7 @@ def _plan_qp(ctx: PlanContext, q0: NDArray, T_goal: NDArray) -> Outcome:
         return Outcome(first.rows, iterations, note=note + " (repair disabled)")
 
     q_stuck = first.rows[-1]
-    solutions, closest = goal_configurations(
+    search = find_goal_configurations(
         ctx.robot,
         T_goal,
         [q_stuck, q0],
@@ -167,12 +169,14 @@ def _plan_qp(ctx: PlanContext, q0: NDArray, T_goal: NDArray) -> Outcome:
         opts.position_tolerance,
         opts.orientation_tolerance,
         opts.solver,
+        extra_seeds=first.rows[:: max(1, len(first.rows) // 8)],
     )
+    solutions, closest = search.solutions, search.closest
     if not solutions:
         if ctx.guarded:
-            return Outcome(first.rows, iterations, note=note, closest=closest)
+            return Outcome(first.rows, iterations, note=note, search=search)
         rows = first.rows + joint_line(q_stuck, closest.q, ctx.bounds.step)[1:]
-        return Outcome(rows, iterations, Repair.JOINT_SPACE, note, closest)
+        return Outcome(rows, iterations, Repair.JOINT_SPACE, note, search)
     solutions = [s for s in solutions if ctx.admissible(s.q)]
     if not solutions:
         note += "; every goal configuration found violates the extra constraints (obstacles)"
@@ -200,9 +204,16 @@ def _plan_qp(ctx: PlanContext, q0: NDArray, T_goal: NDArray) -> Outcome:
             break
     if best is None:
         return Outcome(first.rows, iterations, note=note + "; no repair reached the goal")
-    return Outcome(
-        best.rows, iterations, best.repair, _joined(note, best.note) if best.note else ""
-    )
+    best_note = _joined(note, best.note) if best.note else ""
+    forced = None
+    if best_deviation > on_screw:
+        motion = ScrewMotion.between(T_start, T_goal)
+        rng = np.random.default_rng(opts.seed)
+        tol = (opts.position_tolerance, opts.orientation_tolerance)
+        forced = screw_reach(ctx.robot, motion, np.array(best.rows), rng, *tol, opts.solver)
+        if forced is not None:
+            best_note = _joined(best_note, forced.sentence()) if best_note else forced.sentence()
+    return Outcome(best.rows, iterations, best.repair, best_note, forced=forced)
 
 
 def _deviation(ctx: PlanContext, candidate: Candidate, T_start: NDArray, T_goal: NDArray) -> float:
@@ -230,9 +241,9 @@ def _result(
     note = out.note
     if m.reached(opts.position_tolerance, opts.orientation_tolerance):
         status = Status.JOINT_LIMITS_VIOLATED if m.violations else Status.REACHED
-    elif out.closest is not None:
+    elif out.search is not None:
         status = Status.UNREACHABLE
-        note = _unreachable_note(robot, T_goal, out.closest, opts)
+        note = _unreachable_note(robot, T_goal, out.search, opts)
     elif out.exhausted:
         status = Status.MAX_ITERATIONS
         note = f"the goal was not reached within {opts.max_iterations} iterations"
@@ -277,6 +288,7 @@ def _result(
         message=note or str(status),
         min_clearance=None if clear is None else clear.minimum.distance,
         closest_pair=None if clear is None else clear.minimum[1:],
+        screw_leaves_reach=out.forced,
     )
 
 
@@ -286,18 +298,20 @@ def _joined(first: str, rest: str) -> str:
 
 
 def _unreachable_note(
-    robot: Kinematic, T_goal: NDArray, closest: IkSolution, opts: PlanOptions
+    robot: Kinematic, T_goal: NDArray, search: GoalSearch, opts: PlanOptions
 ) -> str:
-    free = solve_ik(robot, T_goal, closest.q, within_limits=False, solver=opts.solver)
+    closest = search.closest
+    free = pose_ik(robot, T_goal, closest.q, within_limits=False, solver=opts.solver)
     base = (
-        f"no configuration inside the limits reaches the goal; the closest found is "
+        f"no configuration inside the limits that reaches the goal was found from "
+        f"{search.starts} IK starts (escalated and polished); the closest is "
         f"{closest.position_error * 1e3:.1f} mm and {closest.orientation_error:.3f} rad away"
     )
     if free.reaches(opts.position_tolerance, opts.orientation_tolerance):
         excess = np.maximum(robot.lower - free.q, 0.0) + np.maximum(free.q - robot.upper, 0.0)
         j = int(np.argmax(excess))
         return base + (
-            f"; the goal is reachable only outside the limits (joint {robot.names[j]!r} "
+            f"; a configuration outside the limits reaches it (joint {robot.names[j]!r} "
             f"at {free.q[j]:.4g}, limits [{robot.lower[j]:.4g}, {robot.upper[j]:.4g}])"
         )
     return base

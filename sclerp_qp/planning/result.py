@@ -8,6 +8,8 @@ from enum import Enum
 import numpy as np
 from numpy.typing import NDArray
 
+from .reach import ForcedDeviation
+
 
 class Status(str, Enum):
     """How a plan ended. Only ``REACHED`` can come with ``success=True``.
@@ -115,6 +117,11 @@ class PlanResult:
         min_clearance: The smallest distance between a robot geom and an obstacle (m), or None
             when no obstacles were given.
         closest_pair: The names of the two geoms that came closest, or None.
+        screw_leaves_reach: Where a repaired path leaves the screw: the stretch of the screw no
+            configuration inside the limits was found to reach, and how far (a
+            :class:`~sclerp_qp.planning.reach.ForcedDeviation`); None when the path stays on
+            the screw, or when every sampled pose of the screw was reached (the deviation is
+            then the planner's, not forced by the limits).
     """
 
     q: NDArray[np.float64]
@@ -137,6 +144,7 @@ class PlanResult:
     message: str = ""
     min_clearance: float | None = None
     closest_pair: tuple[str, str] | None = None
+    screw_leaves_reach: ForcedDeviation | None = None
 
     @property
     def q_final(self) -> NDArray[np.float64]:

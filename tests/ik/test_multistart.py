@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from sclerp_qp import robots
-from sclerp_qp.ik.multistart import goal_configurations, solve_ik
+from sclerp_qp.ik.multistart import goal_configurations, pose_ik
 from sclerp_qp.planning.evaluate import rotation_angle
 
 
@@ -14,13 +14,13 @@ def _errors(robot, q, T_goal):
 
 
 @pytest.mark.parametrize("name", ["baxter", "panda", "ur5e", "scara"])
-def test_solve_ik_reaches_a_reachable_goal_inside_limits(name):
+def test_pose_ik_reaches_a_reachable_goal_inside_limits(name):
     robot = robots.get(name)
     rng = np.random.default_rng(2)
     q_goal = rng.uniform(robot.lower, robot.upper)
     T_goal = robot.fk(q_goal)
     q_init = np.clip(q_goal + rng.uniform(-0.3, 0.3, robot.n), robot.lower, robot.upper)
-    sol = solve_ik(robot, T_goal, q_init)
+    sol = pose_ik(robot, T_goal, q_init)
     ep, ew = _errors(robot, sol.q, T_goal)
     assert ep <= 1e-5 and ew <= 1e-4
     np.testing.assert_allclose([sol.position_error, sol.orientation_error], [ep, ew], atol=1e-12)
@@ -63,8 +63,8 @@ def test_without_limits_reaches_what_the_limits_forbid():
     q[quill] = robot.upper[quill] + 0.05
     T_goal = robot.fk(q)
     start = np.array([0.3, 0.4, 0.1, 0.2])
-    inside = solve_ik(robot, T_goal, start)
-    free = solve_ik(robot, T_goal, start, within_limits=False)
+    inside = pose_ik(robot, T_goal, start)
+    free = pose_ik(robot, T_goal, start, within_limits=False)
     assert inside.position_error > 0.04
     assert free.reaches(1e-5, 1e-4)
     assert free.q[quill] > robot.upper[quill]

@@ -147,7 +147,8 @@ def test_goal_reachable_only_outside_limits_is_reported():
     q_out[quill] = robot.upper[quill] + 0.05
     res = sq.plan(robot, np.array([0.3, 0.4, 0.1, 0.2]), robot.fk(q_out), ik_samples=2)
     assert res.status is sq.Status.UNREACHABLE and not res.success
-    assert "only outside the limits" in res.message
+    assert "a configuration outside the limits reaches it" in res.message
+    assert "IK starts" in res.message  # says what the claim rests on
     assert "quill" in res.message
     assert _inside(robot, res.q)
 
