@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InvalidInputError, UnknownChoiceError
-from ..geometry.dualquat import rotation_angle
+from ..geometry.so3 import rotation_angle
 from ..planning.planner import plan_sequence
 from ..planning.result import PlanResult
 from ..robot import bundled as robots

@@ -16,7 +16,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
-from ..geometry.dualquat import rotation_angle
+from ..geometry.so3 import rotation_angle
 from ..planning.result import PlanResult
 
 MOVE_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:olive")

@@ -456,17 +456,3 @@ def screw_parameters(A: ArrayLike) -> ScrewParameters:
     if a.shape != (8,):
         raise InvalidQuaternionError(f"A must have shape (8,), got {a.shape}")
     return _screw_parameters(_dq_log(a))
-
-
-def rotation_angle(R: NDArray) -> NDArray:
-    """The rotation angle of each rotation matrix in ``R`` (..., 3, 3), in [0, pi].
-
-    ``atan2(|vee(R - R^T)| / 2, (tr R - 1) / 2)``: accurate near 0 and near pi, where ``acos``
-    of the trace alone loses half the digits. Not checked (a planner's inner loop calls it).
-    """
-    tr = np.trace(R, axis1=-2, axis2=-1)
-    skew = np.stack(
-        [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]],
-        axis=-1,
-    )
-    return np.arctan2(0.5 * np.linalg.norm(skew, axis=-1), 0.5 * (tr - 1.0))

@@ -32,8 +32,8 @@ from .dualquat import (
     _screw_parameters,
     _sinc,
     _sinc_derivative_over_a,
-    rotation_angle,
 )
+from .so3 import rotation_angle
 
 _TAU_ROUNDING = 1e-9
 

@@ -1,4 +1,4 @@
-"""SO(3) helpers: the hat map and the rotation vector (the log of SO(3))."""
+"""SO(3) helpers: the hat map, the rotation vector (the log of SO(3)) and the rotation angle."""
 
 from __future__ import annotations
 
@@ -31,3 +31,17 @@ def rotation_vector(R: NDArray) -> NDArray:
     if u @ w < 0.0:
         u = -u
     return theta * u
+
+
+def rotation_angle(R: NDArray) -> NDArray:
+    """The rotation angle of each rotation matrix in ``R`` (..., 3, 3), in [0, pi].
+
+    ``atan2(|vee(R - R^T)| / 2, (tr R - 1) / 2)``: accurate near 0 and near pi, where ``acos``
+    of the trace alone loses half the digits. Not checked (a planner's inner loop calls it).
+    """
+    tr = np.trace(R, axis1=-2, axis2=-1)
+    skew = np.stack(
+        [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]],
+        axis=-1,
+    )
+    return np.arctan2(0.5 * np.linalg.norm(skew, axis=-1), 0.5 * (tr - 1.0))

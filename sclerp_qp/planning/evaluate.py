@@ -11,8 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..geometry.dualquat import rotation_angle
 from ..geometry.screw import ScrewMotion
+from ..geometry.so3 import rotation_angle
 from ..robot.kinematic import Kinematic
 from .result import LimitViolation
 

@@ -94,7 +94,7 @@ def baxter() -> Robot:
     """The seed paper's 7-DoF Baxter arm (joints s0 s1 e0 e1 w0 w1 w2).
 
     Kinematics from the seed paper (lengths :data:`BAXTER`), with the axis list rebuilt from the
-    arm's physical structure (yaw, then pitch and roll alternating) as tabulated in DESIGN.md;
+    arm's physical structure (yaw, then pitch and roll alternating) as tabulated in docs/design.md;
     joint limits and speed limits from Baxter's URDF. Home pose gst0: ``R = Rz(-π/4)``,
     ``p = (L cos π/4, L cos π/4, l1 - l4 - l6) = (0.73339, 0.73339, 0.19135)``; the end
     effector's y axis is the approach axis.

@@ -5,7 +5,7 @@ description (:meth:`Robot.from_screws`: joint axes, points on the axes, home pos
 MuJoCo model (:meth:`Robot.from_mjcf`, :meth:`Robot.from_spec`). Kinematics always come from
 MuJoCo, so that mink solves on exactly the same model.
 
-Frames and conventions (DESIGN.md): ``T_world_ee`` is the pose of the end-effector site in the
+Frames and conventions (docs/design.md): ``T_world_ee`` is the pose of the end-effector site in the
 world frame. The spatial Jacobian ``J_s`` (6 x n) maps joint velocities to the spatial twist
 ``[v_s; ω_s]``, where ω_s is the end effector's angular velocity and v_s the velocity of the
 (extended) end-effector body point at the world origin, ``v_s = v_ee - ω_s × p_ee``.

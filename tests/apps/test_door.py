@@ -43,7 +43,7 @@ def hinge_report(tmp_path_factory):
 
 
 def test_seed_task_is_the_papers_poses():
-    """DESIGN.md: g_handle, g_twist = Ry(-pi/2) at the same point, g_open on the 3pi/8 ray."""
+    """docs/design.md: g_handle, g_twist = Ry(-pi/2) at the same point, g_open on the 3pi/8 ray."""
     task = seed_task()
     assert task.move_names == MOVES
     np.testing.assert_array_equal(task.q_start, np.zeros(7))

@@ -30,7 +30,7 @@ def plans(arm):
 
 
 def test_link_points_follow_the_screw_table_and_end_at_the_end_effector(arm):
-    """At q = 0 the anchors are the seed's points q_i (DESIGN.md); the last point is FK."""
+    """At q = 0 the anchors are the seed's points q_i (docs/design.md); the last point is FK."""
     b, c = robots.BAXTER, math.cos(math.pi / 4)
     elbow, wrist = b.l2 + b.l3, b.l2 + b.l3 + b.l5
     table = [

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from sclerp_qp import robots
+from sclerp_qp.geometry.so3 import rotation_angle
 from sclerp_qp.ik.multistart import goal_configurations, pose_ik
-from sclerp_qp.planning.evaluate import rotation_angle
 
 
 def _errors(robot, q, T_goal):

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 import sclerp_qp as sq
-from sclerp_qp.planning.evaluate import limit_violations, rotation_angle, screw_deviation
+from sclerp_qp.geometry.so3 import rotation_angle
+from sclerp_qp.planning.evaluate import limit_violations, screw_deviation
 
 
 def _pose(angle_z, p):

@@ -7,7 +7,7 @@ import pytest
 
 import sclerp_qp as sq
 from sclerp_qp import robots
-from sclerp_qp.planning.evaluate import rotation_angle
+from sclerp_qp.geometry.so3 import rotation_angle
 
 L = 0.069 + 0.36435 + 0.37429 + 0.229525
 Z = 0.27035 - 0.069 - 0.010

@@ -47,7 +47,7 @@ def _pose(R, p):
     return T
 
 
-# The DESIGN.md table (seed paper lengths, Baxter URDF limits and speeds).
+# The docs/design.md table (seed paper lengths, Baxter URDF limits and speeds).
 BAXTER_AXES = [(0, 0, 1), (-C, C, 0), (C, C, 0), (-C, C, 0), (C, C, 0), (-C, C, 0), (C, C, 0)]
 BAXTER_POINTS = [
     (0, 0, 0),
