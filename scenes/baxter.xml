@@ -23,6 +23,13 @@
     <numeric name="velocity_limit/w0" data="4" />
     <numeric name="velocity_limit/w1" data="4" />
     <numeric name="velocity_limit/w2" data="4" />
+    <numeric name="acceleration_limit/s0" data="3" />
+    <numeric name="acceleration_limit/s1" data="3" />
+    <numeric name="acceleration_limit/e0" data="3" />
+    <numeric name="acceleration_limit/e1" data="3" />
+    <numeric name="acceleration_limit/w0" data="8" />
+    <numeric name="acceleration_limit/w1" data="8" />
+    <numeric name="acceleration_limit/w2" data="8" />
   </custom>
   <worldbody>
     <light name="sun" pos="0 0 3" dir="0 0 -1" directional="true" />

@@ -50,3 +50,11 @@ class UnknownChoiceError(InvalidInputError):
         self.got = got
         self.valid = sorted(valid)
         super().__init__(f"unknown {what} {got!r}; valid choices: {', '.join(self.valid)}")
+
+
+class InvalidPathError(InvalidInputError):
+    """A path to time is empty, not a joint path of the robot, or has a non-finite entry."""
+
+
+class TimingError(SclerpQPError):
+    """toppra found no time parameterisation of a valid path (a numerical failure)."""

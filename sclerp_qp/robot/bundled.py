@@ -58,6 +58,14 @@ BAXTER_NAMES = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
 BAXTER_LOWER = (-1.70168, -2.147, -3.05418, -0.05, -3.059, -1.5708, -3.059)
 BAXTER_UPPER = (1.70168, 1.047, 3.05418, 2.618, 3.059, 2.094, 3.059)
 BAXTER_VELOCITY_LIMITS = (1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0)
+BAXTER_ACCELERATION_LIMITS = (3.0, 3.0, 3.0, 3.0, 8.0, 8.0, 8.0)
+"""Baxter joint accelerations (rad/s²). Rethink publishes none (its URDF has speeds only), so
+these are this package's choice: each joint reaches its URDF speed from rest in 0.5 s."""
+
+UR5E_ACCELERATION_LIMIT = 5.0
+"""UR5e joint acceleration (rad/s², every joint). Universal Robots publishes none (the arm is
+torque-limited); 5 rad/s² is the conservative value of UR's own ROS 2 MoveIt configuration
+(``ur_moveit_config/config/joint_limits.yaml``)."""
 
 UR5E_DH = (
     DHRow(a=0.0, alpha=math.pi / 2, d=0.1625),
@@ -95,9 +103,10 @@ def baxter() -> Robot:
 
     Kinematics from the seed paper (lengths :data:`BAXTER`), with the axis list rebuilt from the
     arm's physical structure (yaw, then pitch and roll alternating) as tabulated in DESIGN.md;
-    joint limits and speed limits from Baxter's URDF. Home pose gst0: ``R = Rz(-π/4)``,
-    ``p = (L cos π/4, L cos π/4, l1 - l4 - l6) = (0.73339, 0.73339, 0.19135)``; the end
-    effector's y axis is the approach axis.
+    joint limits and speed limits from Baxter's URDF; acceleration limits
+    :data:`BAXTER_ACCELERATION_LIMITS` (not published; full speed in 0.5 s). Home pose gst0:
+    ``R = Rz(-π/4)``, ``p = (L cos π/4, L cos π/4, l1 - l4 - l6) = (0.73339, 0.73339, 0.19135)``;
+    the end effector's y axis is the approach axis.
     """
     b = BAXTER
     c = math.cos(math.pi / 4)
@@ -125,6 +134,7 @@ def baxter() -> Robot:
         BAXTER_UPPER,
         names=BAXTER_NAMES,
         velocity_limits=BAXTER_VELOCITY_LIMITS,
+        acceleration_limits=BAXTER_ACCELERATION_LIMITS,
         link_radius=0.035,
         model_name="baxter",
     )
@@ -134,8 +144,9 @@ def ur5e() -> Robot:
     """A 6-DoF UR5e-like arm from Universal Robots' published standard DH table.
 
     Kinematics only (:data:`UR5E_DH`; no meshes, no dynamics). Limits ±2π on every joint and
-    speed limits π rad/s (180°/s), both from the UR5e data sheet. The end effector is the tool
-    flange (DH frame 6).
+    speed limits π rad/s (180°/s), both from the UR5e data sheet; acceleration limits
+    :data:`UR5E_ACCELERATION_LIMIT` on every joint. The end effector is the tool flange (DH
+    frame 6).
     """
     chain = dh_to_screws(UR5E_DH, "standard")
     return Robot.from_screws(
@@ -146,6 +157,7 @@ def ur5e() -> Robot:
         [2 * math.pi] * 6,
         names=("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3"),
         velocity_limits=[math.pi] * 6,
+        acceleration_limits=[UR5E_ACCELERATION_LIMIT] * 6,
         link_radius=0.045,
         model_name="ur5e",
     )
@@ -154,14 +166,17 @@ def ur5e() -> Robot:
 PANDA_LOWER = (-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973)
 PANDA_UPPER = (2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973)
 PANDA_VELOCITY_LIMITS = (2.1750, 2.1750, 2.1750, 2.1750, 2.6100, 2.6100, 2.6100)
+PANDA_ACCELERATION_LIMITS = (15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0)
+"""Panda joint accelerations (rad/s²): Franka's robot specification (libfranka's
+``kMaxJointAcceleration``)."""
 
 
 def panda() -> Robot:
     """A 7-DoF Panda-like arm from Franka's published modified DH table.
 
-    Kinematics only (:data:`PANDA_DH` plus the 0.107 m flange; no hand, no meshes). Joint and
-    speed limits from Franka's robot specification. Its home configuration q = 0 lies *outside*
-    its own limits: joint 4 must stay in [-3.0718, -0.0698].
+    Kinematics only (:data:`PANDA_DH` plus the 0.107 m flange; no hand, no meshes). Joint,
+    speed and acceleration limits from Franka's robot specification. Its home configuration
+    q = 0 lies *outside* its own limits: joint 4 must stay in [-3.0718, -0.0698].
     """
     flange = np.eye(4)
     flange[2, 3] = PANDA_FLANGE
@@ -174,6 +189,7 @@ def panda() -> Robot:
         PANDA_UPPER,
         names=tuple(f"joint{i}" for i in range(1, 8)),
         velocity_limits=PANDA_VELOCITY_LIMITS,
+        acceleration_limits=PANDA_ACCELERATION_LIMITS,
         link_radius=0.05,
         model_name="panda",
     )
@@ -195,7 +211,8 @@ def scara() -> Robot:
     Dimensions are illustrative, typical of a 0.65 m-reach SCARA (:data:`SCARA_LINKS`,
     :data:`SCARA_HEIGHT`, :data:`SCARA_QUILL`), not any product. The tool points down
     (``R = Rx(π)``); joint 3 slides along -z by q3 ∈ [0, 0.2] m and the wrist turns about the
-    tool axis.
+    tool axis. Speeds (3, 3, 1, 6) and accelerations (6, 6, 2, 12) — rad/s, m/s, rad/s², m/s²
+    — are illustrative too: full speed in 0.5 s.
     """
     a1, a2 = SCARA_LINKS
     h = SCARA_HEIGHT
@@ -213,6 +230,7 @@ def scara() -> Robot:
         joint_types=("revolute", "revolute", "prismatic", "revolute"),
         names=("shoulder", "elbow", "quill", "wrist"),
         velocity_limits=(3.0, 3.0, 1.0, 6.0),
+        acceleration_limits=(6.0, 6.0, 2.0, 12.0),
         link_radius=0.04,
         model_name="scara",
     )

@@ -46,8 +46,16 @@ UNLIMITED_HINGE_RANGE = 2.0 * math.pi
 """An MJCF hinge without a range is given [-2π, 2π] (one full turn either way), written into the
 model so that mink sees the same limits. A slide joint without a range is refused."""
 
+DEFAULT_ACCELERATION_LIMITS = {"revolute": 2.0 * math.pi, "prismatic": 1.0}
+"""Joint acceleration limit (rad/s², m/s²) used when a model gives none: the default speed
+(:data:`DEFAULT_VELOCITY_LIMITS`) is reached from rest in 0.5 s."""
+
 VELOCITY_LIMIT_PREFIX = "velocity_limit/"
 """Joint speed limits travel in the MJCF as ``<numeric name="velocity_limit/<joint>">``."""
+
+ACCELERATION_LIMIT_PREFIX = "acceleration_limit/"
+"""Joint acceleration limits travel in the MJCF as
+``<numeric name="acceleration_limit/<joint>">``."""
 
 EE_SITE = "ee"
 """Name of the end-effector site that :meth:`Robot.from_screws` creates."""
@@ -89,6 +97,8 @@ class Robot:
         lower: Lower joint limits (rad or m), finite.
         upper: Upper joint limits (rad or m), finite.
         velocity_limits: Joint speed limits (rad/s or m/s), positive.
+        acceleration_limits: Joint acceleration limits (rad/s² or m/s²), positive; used by
+            :func:`sclerp_qp.time_parameterize`.
         qpos_adr: Index of each robot joint in ``model.qpos``.
         dof_adr: Index of each robot joint in ``model.qvel`` (Jacobian columns).
     """
@@ -157,7 +167,20 @@ class Robot:
         self.dof_adr = _frozen(model.jnt_dofadr[joint_ids].astype(np.intp))
         self.lower = _frozen(model.jnt_range[joint_ids, 0].astype(float))
         self.upper = _frozen(model.jnt_range[joint_ids, 1].astype(float))
-        self.velocity_limits = _frozen(_velocity_limits(model, self.names, self.joint_types))
+        self.velocity_limits = _frozen(
+            _numeric_limits(
+                model, self.names, self.joint_types, VELOCITY_LIMIT_PREFIX, DEFAULT_VELOCITY_LIMITS
+            )
+        )
+        self.acceleration_limits = _frozen(
+            _numeric_limits(
+                model,
+                self.names,
+                self.joint_types,
+                ACCELERATION_LIMIT_PREFIX,
+                DEFAULT_ACCELERATION_LIMITS,
+            )
+        )
         self._q_home = _frozen(model.qpos0[self.qpos_adr].astype(float))
         self._qpos_index = _as_index(self.qpos_adr)
         self._dof_index = _as_index(self.dof_adr)
@@ -185,6 +208,7 @@ class Robot:
         joint_types: Sequence[str] | None = None,
         names: Sequence[str] | None = None,
         velocity_limits: ArrayLike | None = None,
+        acceleration_limits: ArrayLike | None = None,
         *,
         link_radius: float = LINK_RADIUS,
         model_name: str = "arm",
@@ -210,12 +234,14 @@ class Robot:
             names: Joint names (default ``j0, j1, ...``).
             velocity_limits: (n,) positive speed limits (default: :data:`DEFAULT_VELOCITY_LIMITS`
                 by joint type).
+            acceleration_limits: (n,) positive acceleration limits (default:
+                :data:`DEFAULT_ACCELERATION_LIMITS` by joint type).
             link_radius: Capsule radius (m) of the link geometry.
             model_name: The MJCF model name.
 
         Raises:
             InvalidRobotError: Lists of different lengths, a zero or non-unit axis, a revolute
-                joint without a point, lower > upper, a bad name or speed limit.
+                joint without a point, lower > upper, a bad name, speed or acceleration limit.
             UnknownChoiceError: An unknown joint type.
             InvalidTransformError: ``home`` is not a rigid transform.
         """
@@ -227,6 +253,7 @@ class Robot:
             joint_types=joint_types,
             names=names,
             velocity_limits=velocity_limits,
+            acceleration_limits=acceleration_limits,
         )
         names = tuple(f"j{i}" for i in range(n)) if names is None else tuple(names)
         if len(set(names)) != n or not all(isinstance(s, str) and s for s in names):
@@ -250,11 +277,20 @@ class Robot:
         for name, s in zip(names, speeds, strict=True):
             if s <= 0.0:
                 raise InvalidRobotError(f"joint {name!r}: velocity limit {s:g} must be positive")
+        if acceleration_limits is None:
+            accels = np.array([DEFAULT_ACCELERATION_LIMITS[k] for k in types])
+        else:
+            accels = as_vector(acceleration_limits, n, "acceleration_limits")
+        for name, a in zip(names, accels, strict=True):
+            if a <= 0.0:
+                raise InvalidRobotError(
+                    f"joint {name!r}: acceleration limit {a:g} must be positive"
+                )
         if not link_radius > 0.0:
             raise InvalidRobotError(f"link_radius must be positive, got {link_radius}")
 
         xml = _screw_chain_mjcf(
-            model_name, names, types, omegas, anchors, M, lo, hi, speeds, link_radius
+            model_name, names, types, omegas, anchors, M, lo, hi, speeds, accels, link_radius
         )
         return cls(mujoco.MjSpec.from_string(xml), EE_SITE, xml=xml)
 
@@ -267,7 +303,9 @@ class Robot:
         Limits come from the joint ranges; a hinge without one gets
         ±:data:`UNLIMITED_HINGE_RANGE`, a slide joint without one is refused. Speed limits come
         from ``<numeric name="velocity_limit/<joint>">`` entries (as :meth:`to_mjcf` writes them),
-        else :data:`DEFAULT_VELOCITY_LIMITS`.
+        else from a URDF's ``<limit velocity=...>``, else :data:`DEFAULT_VELOCITY_LIMITS`;
+        acceleration limits from ``<numeric name="acceleration_limit/<joint>">``, else
+        :data:`DEFAULT_ACCELERATION_LIMITS` (URDF has no acceleration limit).
 
         Args:
             path_or_xml: A file path, or a string starting with ``<`` holding MJCF.
@@ -295,6 +333,8 @@ class Robot:
             spec = mujoco.MjSpec.from_file(str(path))
         except ValueError as exc:
             raise InvalidRobotError(f"MuJoCo cannot parse {str(path)!r}: {exc}") from exc
+        if path.suffix.lower() == ".urdf":
+            _add_urdf_velocity_limits(spec, path)
         return cls(spec, ee_site, joints)
 
     @classmethod
@@ -453,21 +493,49 @@ def _robot_joints(
     return ids
 
 
-def _velocity_limits(
-    model: mujoco.MjModel, names: tuple[str, ...], types: tuple[str, ...]
+def _numeric_limits(
+    model: mujoco.MjModel,
+    names: tuple[str, ...],
+    types: tuple[str, ...],
+    prefix: str,
+    defaults: dict[str, float],
 ) -> NDArray[np.float64]:
-    speeds = np.array([DEFAULT_VELOCITY_LIMITS[k] for k in types])
+    """Per-joint limits from ``<numeric name="<prefix><joint>">`` entries, else ``defaults``."""
+    limits = np.array([defaults[k] for k in types])
     for i, name in enumerate(names):
-        k = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, VELOCITY_LIMIT_PREFIX + name)
+        k = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, prefix + name)
         if k < 0:
             continue
         value = model.numeric_data[model.numeric_adr[k]]
         if not (np.isfinite(value) and value > 0.0 and model.numeric_size[k] == 1):
+            raise InvalidRobotError(f"numeric {prefix + name!r} must hold one positive number")
+        limits[i] = value
+    return limits
+
+
+def _add_urdf_velocity_limits(spec: mujoco.MjSpec, path: Path) -> None:
+    """Copy a URDF's ``<limit velocity=...>`` into ``velocity_limit/<joint>`` numerics.
+
+    MuJoCo's URDF import drops joint speeds; a zero or missing speed (URDF's "unspecified") is
+    skipped, as is a joint that already has a numeric.
+    """
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise InvalidRobotError(f"{str(path)!r} is not valid XML: {exc}") from exc
+    present = {n.name for n in spec.numerics}
+    for joint in root.iter("joint"):
+        limit, name = joint.find("limit"), joint.get("name")
+        if limit is None or not name or spec.joint(name) is None:
+            continue
+        try:
+            speed = float(limit.get("velocity", "0"))
+        except ValueError as exc:
             raise InvalidRobotError(
-                f"numeric {VELOCITY_LIMIT_PREFIX + name!r} must hold one positive speed"
-            )
-        speeds[i] = value
-    return speeds
+                f"{str(path)!r}: joint {name!r} has a non-numeric velocity limit"
+            ) from exc
+        if speed > 0.0 and math.isfinite(speed) and VELOCITY_LIMIT_PREFIX + name not in present:
+            spec.add_numeric(name=VELOCITY_LIMIT_PREFIX + name, data=[speed])
 
 
 def _chain_length(**lists: object) -> int:
@@ -554,6 +622,7 @@ def _screw_chain_mjcf(
     lower: NDArray,
     upper: NDArray,
     speeds: NDArray,
+    accels: NDArray,
     radius: float,
 ) -> str:
     """MJCF whose forward kinematics equal the product of exponentials of the screw chain."""
@@ -584,6 +653,10 @@ def _screw_chain_mjcf(
     for name, speed in zip(names, speeds, strict=True):
         ET.SubElement(
             custom, "numeric", name=VELOCITY_LIMIT_PREFIX + name, data=mjcf_numbers(speed)
+        )
+    for name, accel in zip(names, accels, strict=True):
+        ET.SubElement(
+            custom, "numeric", name=ACCELERATION_LIMIT_PREFIX + name, data=mjcf_numbers(accel)
         )
 
     parent = ET.SubElement(root, "worldbody")

@@ -17,6 +17,7 @@ from sclerp_qp.errors import (
     UnknownChoiceError,
 )
 from sclerp_qp.robot.robot import (
+    DEFAULT_ACCELERATION_LIMITS,
     DEFAULT_VELOCITY_LIMITS,
     UNLIMITED_HINGE_RANGE,
     Robot,
@@ -315,6 +316,44 @@ def test_from_mjcf_body_as_end_effector_and_urdf(tmp_path):
     np.testing.assert_allclose(robot.fk([np.pi / 2, 0.3])[:3, 3], [0, 0.5, 0], atol=1e-12)
 
 
+_URDF_SPEEDS = """<robot name="two">
+  <link name="base"/>
+  <link name="upper"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01"
+    ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="tool"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01"
+    ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="upper"/>
+    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="2.5"/></joint>
+  <joint name="j2" type="prismatic"><parent link="upper"/><child link="tool"/>
+    <origin xyz="0.5 0 0"/><axis xyz="1 0 0"/>
+    <limit lower="0" upper="0.2" effort="1" velocity="0"/></joint>
+</robot>"""
+
+
+def test_urdf_velocity_limits_are_read(tmp_path):
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(_URDF_SPEEDS)
+    robot = Robot.from_mjcf(urdf, "tool")
+    # j1 from <limit velocity="2.5">; j2's 0 means "unspecified" in URDF: the default speed.
+    np.testing.assert_array_equal(
+        robot.velocity_limits, [2.5, DEFAULT_VELOCITY_LIMITS["prismatic"]]
+    )
+    np.testing.assert_array_equal(
+        robot.acceleration_limits,
+        [DEFAULT_ACCELERATION_LIMITS["revolute"], DEFAULT_ACCELERATION_LIMITS["prismatic"]],
+    )
+    # ... and kept when the robot is written out as MJCF.
+    again = Robot.from_mjcf(robot.to_mjcf(), "tool")
+    np.testing.assert_array_equal(again.velocity_limits, robot.velocity_limits)
+
+
+def test_urdf_with_a_non_numeric_speed_is_refused(tmp_path):
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(_URDF_SPEEDS.replace('velocity="2.5"', 'velocity="fast"'))
+    with pytest.raises(InvalidRobotError, match="joint 'j1' has a non-numeric velocity limit"):
+        Robot.from_mjcf(urdf, "tool")
+
+
 def test_from_spec_with_extra_geom_leaves_original_unchanged():
     robot = robots.baxter()
     spec = robot.spec
@@ -337,6 +376,37 @@ def test_velocity_limits_travel_in_the_mjcf():
     np.testing.assert_array_equal(
         Robot.from_mjcf(robot.to_mjcf(), "ee").velocity_limits, [1.5] * 4 + [4.0] * 3
     )
+
+
+def test_acceleration_limits_travel_in_the_mjcf():
+    robot = Robot.from_screws(**_with(acceleration_limits=[7.0, 2.5, 0.75]))
+    np.testing.assert_array_equal(robot.acceleration_limits, [7.0, 2.5, 0.75])
+    assert '<numeric name="acceleration_limit/j1" data="2.5"' in robot.to_mjcf()
+    again = Robot.from_mjcf(robot.to_mjcf(), "ee")
+    np.testing.assert_array_equal(again.acceleration_limits, [7.0, 2.5, 0.75])
+
+
+def test_acceleration_limits_default_by_joint_type():
+    robot = Robot.from_screws(**_GOOD)
+    r, p = DEFAULT_ACCELERATION_LIMITS["revolute"], DEFAULT_ACCELERATION_LIMITS["prismatic"]
+    np.testing.assert_array_equal(robot.acceleration_limits, [r, r, p])
+    # The default reaches the default speed from rest in 0.5 s.
+    assert r * 0.5 == pytest.approx(DEFAULT_VELOCITY_LIMITS["revolute"])
+    assert p * 0.5 == pytest.approx(DEFAULT_VELOCITY_LIMITS["prismatic"])
+
+
+def test_a_bad_acceleration_numeric_is_refused():
+    xml = (
+        robots.scara()
+        .to_mjcf()
+        .replace(
+            'name="acceleration_limit/elbow" data="6"', 'name="acceleration_limit/elbow" data="-1"'
+        )
+    )
+    with pytest.raises(
+        InvalidRobotError, match="'acceleration_limit/elbow' must hold one positive"
+    ):
+        Robot.from_mjcf(xml, "ee")
 
 
 # -- errors -------------------------------------------------------------------------------------
@@ -391,6 +461,12 @@ def test_good_arguments_build():
         ),
         (_with(names=["a", "a", "b"]), InvalidRobotError, "distinct"),
         (_with(velocity_limits=[1, 0, 1]), InvalidRobotError, "'j1': velocity limit 0"),
+        (
+            _with(acceleration_limits=[1, 1, -2]),
+            InvalidRobotError,
+            "'j2': acceleration limit -2 must be positive",
+        ),
+        (_with(acceleration_limits=[1, 1]), InvalidRobotError, "acceleration_limits 2"),
         (_with(upper=[1, 1, np.inf]), ValueError, "upper contains NaN or inf"),
         (_with(axes=[], points=[], lower=[], upper=[], joint_types=[]), InvalidRobotError, "empty"),
     ],

@@ -198,3 +198,19 @@ def test_bundled_names_and_lookup():
         UnknownChoiceError, match="'kuka'; valid choices: baxter, panda, scara, ur5e"
     ):
         robots.get("kuka")
+
+
+@pytest.mark.parametrize(
+    ("name", "accelerations"),
+    [
+        ("baxter", [3.0, 3.0, 3.0, 3.0, 8.0, 8.0, 8.0]),  # not published: full speed in 0.5 s
+        ("panda", [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]),  # Franka's specification
+        ("ur5e", [5.0] * 6),  # UR's ROS 2 MoveIt configuration
+        ("scara", [6.0, 6.0, 2.0, 12.0]),  # illustrative: full speed in 0.5 s
+    ],
+)
+def test_bundled_acceleration_limits(name, accelerations):
+    robot = robots.get(name)
+    np.testing.assert_array_equal(robot.acceleration_limits, accelerations)
+    if name in ("baxter", "scara"):
+        np.testing.assert_allclose(robot.velocity_limits / robot.acceleration_limits, 0.5)
