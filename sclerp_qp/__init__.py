@@ -11,10 +11,12 @@ from .errors import (
     InvalidConfigurationError,
     InvalidInputError,
     InvalidObstacleError,
+    InvalidPathError,
     InvalidQuaternionError,
     InvalidRobotError,
     InvalidTransformError,
     SclerpQPError,
+    TimingError,
     UnknownChoiceError,
 )
 from .geometry import dualquat
@@ -35,6 +37,7 @@ from .robot import bundled as robots
 from .robot import dh
 from .robot.obstacles import Box, Capsule, Sphere
 from .robot.robot import Robot
+from .timing import Trajectory, bang_bang_time, time_parameterize
 
 __all__ = [
     "METHODS",
@@ -43,6 +46,7 @@ __all__ = [
     "InvalidConfigurationError",
     "InvalidInputError",
     "InvalidObstacleError",
+    "InvalidPathError",
     "InvalidQuaternionError",
     "InvalidRobotError",
     "InvalidTransformError",
@@ -59,8 +63,11 @@ __all__ = [
     "Sphere",
     "Status",
     "StepSchedule",
+    "TimingError",
+    "Trajectory",
     "UnknownChoiceError",
     "__version__",
+    "bang_bang_time",
     "dh",
     "dualquat",
     "get_schedule",
@@ -69,4 +76,5 @@ __all__ = [
     "robots",
     "sclerp",
     "screw_distance",
+    "time_parameterize",
 ]
