@@ -44,6 +44,7 @@ SCREW_KEYS = (
     "joint_types",
     "names",
     "velocity_limits",
+    "acceleration_limits",
     "link_radius",
     "model_name",
 )
@@ -267,10 +268,17 @@ def _door(args: argparse.Namespace) -> int:
     else:
         task = seed_task()
     report = run_door(
-        args.out, _methods(args.method), task, render=args.render, force=args.force, progress=stage
+        args.out,
+        _methods(args.method),
+        task,
+        render=args.render,
+        force=args.force,
+        progress=stage,
+        **_timing_options(args),
     )
     print(f"{task.name} door task: {', '.join(task.move_names)} from q = 0 (Baxter)")
     print(report.table())
+    _timing_notes(report.summaries)
     gaps = {m: report.max_gap(m) for m in report.results}
     print(
         "largest hand-to-handle gap, door fitted to each row in MuJoCo: "
@@ -293,8 +301,18 @@ def _door(args: argparse.Namespace) -> int:
 
 def _plan(args: argparse.Namespace) -> int:
     from ..planning.planner import plan_sequence
-    from .output import format_table, prepare_out_dir, write_figures, write_paths, write_summary
+    from .output import (
+        format_table,
+        prepare_out_dir,
+        write_figures,
+        write_paths,
+        write_summary,
+        write_timed,
+    )
+    from .timed import check_timing_options, time_moves, timeline, timing_summary
 
+    timing = _timing_options(args)
+    check_timing_options(**timing)
     robot = load_robot(args.robot, args.ee)
     q_start = parse_start(args.start, robot.n)
     goals = [parse_goal(g, i) for i, g in enumerate(args.goal, start=1)]
@@ -309,21 +327,32 @@ def _plan(args: argparse.Namespace) -> int:
         with stage(f"planning {len(goals)} goal(s) with {method}"):
             plans = plan_sequence(robot, q_start, goals, method=method, **options)
             results[method] = tuple(plans)
+    scales = {k: v for k, v in timing.items() if k != "dt"}
+    with stage("timing the moves with toppra"):
+        timed = {m: time_moves(robot, p, through=True, **scales) for m, p in results.items()}
     with stage("writing CSVs and figures"):
         summaries = write_paths(out, robot.names, moves, results)
         files = [out / s.csv for s in summaries]
         files += write_figures(out, robot, moves, results, Path(args.robot).stem)
+        summaries, timed_files = write_timed(
+            out, robot, moves, timed, summaries, args.dt, Path(args.robot).stem
+        )
+        files += timed_files
     note = ""
     qpos = {m: _robot_qpos(robot, plans) for m, plans in results.items()}
     if args.render:
-        from .render import RenderUnavailable, render_motion
+        from .render import GIF_FRAME_SECONDS, RenderUnavailable, render_motion
 
         try:
             with stage("rendering"):
-                for method, plans in results.items():
-                    ends = np.cumsum([p.rows for p in plans]) - 1
-                    keys, labels = [0, *ends.tolist()], ["start", *moves]
-                    files += render_motion(robot.model, qpos[method], keys, labels, out / method)
+                for method in results:
+                    t, q, _, _, _, starts = timeline(timed[method], GIF_FRAME_SECONDS)
+                    frames = _robot_qpos(robot, [q])
+                    ends = [int(np.argmin(np.abs(t - s))) for s in starts[1:]] + [len(t) - 1]
+                    keys, labels = [0, *ends], ["start", *moves]
+                    files += render_motion(
+                        robot.model, frames, keys, labels, out / method, None, GIF_FRAME_SECONDS
+                    )
         except RenderUnavailable as exc:
             note = f"renders skipped: {exc}"
     files.append(
@@ -334,10 +363,12 @@ def _plan(args: argparse.Namespace) -> int:
             joints=list(robot.names),
             q_start=q_start.tolist(),
             goals={m: T.round(12).tolist() for m, T in zip(moves, goals, strict=True)},
+            timing=timing_summary(timed, through=True, **timing),
             render_note=note,
         )
     )
     print(format_table(summaries))
+    _timing_notes(summaries)
     if note:
         _note(note)
     print(f"wrote {len(files)} files to {out}")
@@ -351,8 +382,22 @@ def _plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _timing_options(args: argparse.Namespace) -> dict[str, float]:
+    return {
+        "dt": args.dt,
+        "velocity_scale": args.velocity_scale,
+        "acceleration_scale": args.acceleration_scale,
+    }
+
+
+def _timing_notes(summaries) -> None:
+    for s in summaries:
+        if s.timing_warning:
+            _note(f"timed {s.method}/{s.move}: {s.timing_warning}")
+
+
 def _robot_qpos(robot, plans) -> NDArray[np.float64]:
-    q = np.vstack([p.q for p in plans])
+    q = np.vstack([p if isinstance(p, np.ndarray) else p.q for p in plans])
     qpos = np.tile(robot.model.qpos0, (len(q), 1))
     qpos[:, robot.qpos_adr] = q
     return qpos
@@ -369,6 +414,13 @@ def _bench_plan(args: argparse.Namespace) -> int:
     from .bench import plan
 
     plan.run(out_dir=args.out, cases=args.cases, quick=args.quick)
+    return 0
+
+
+def _bench_timing(args: argparse.Namespace) -> int:
+    from .bench import timing
+
+    timing.run(out_dir=args.out, cases=args.cases, quick=args.quick)
     return 0
 
 
@@ -402,6 +454,28 @@ def _add_output_options(p: argparse.ArgumentParser, default: str) -> None:
     p.add_argument(
         "--force", action="store_true", help="write into a non-empty folder of other files"
     )
+    p.add_argument(
+        "--dt",
+        type=float,
+        default=0.01,
+        metavar="S",
+        help="sampling step of the timed trajectories DIR/<method>/<move>_timed.csv "
+        "(s, default 0.01)",
+    )
+    p.add_argument(
+        "--velocity-scale",
+        type=float,
+        default=1.0,
+        metavar="F",
+        help="fraction of the joint velocity limits the trajectories use, in (0, 1] (default 1)",
+    )
+    p.add_argument(
+        "--acceleration-scale",
+        type=float,
+        default=1.0,
+        metavar="F",
+        help="fraction of the joint acceleration limits, in (0, 1] (default 1)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -418,8 +492,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="the seed paper's Baxter door task: approach, twist the knob, open",
         description="Plan the door task from q = 0 with pinv and/or qp; print a table and write "
         "DIR/<method>/<move>.csv (joint values in rad, then the end effector's x y z qw qx qy "
-        "qz), DIR/<method>/path.png and joints.png, DIR/comparison.png and DIR/summary.json. "
-        + FOLDER_POLICY,
+        "qz), the timed trajectory DIR/<method>/<move>_timed.csv (toppra, each move from rest to "
+        "rest; t, then joint positions, <joint>_vel, <joint>_acc every --dt s), "
+        "DIR/<method>/path.png, joints.png and joints_timed.png, DIR/comparison.png and "
+        "DIR/summary.json. " + FOLDER_POLICY,
     )
     _add_output_options(door, "results/door")
     door.add_argument(
@@ -441,7 +517,9 @@ def build_parser() -> argparse.ArgumentParser:
         "plan",
         help="plan a bundled arm or your own robot through one or more goal poses",
         description="Plan from --start through each --goal in turn (each move starts where the "
-        "last ended). Same outputs as 'door', the moves named goal1, goal2, ... " + FOLDER_POLICY,
+        "last ended). Same outputs as 'door', the moves named goal1, goal2, ...; the timed "
+        "CSVs are parts of one trajectory through all goals (at rest between two only where the "
+        "path turns back), their t continuing from move to move. " + FOLDER_POLICY,
     )
     plan.add_argument(
         "--robot",
@@ -502,6 +580,13 @@ def build_parser() -> argparse.ArgumentParser:
     b_obst.add_argument("--cases", type=int, default=40, help="random cases per arm")
     b_obst.add_argument("--quick", action="store_true", help="a few cases, for a smoke test")
     b_obst.set_defaults(func=_bench_obstacles)
+    b_timing = bench_sub.add_parser(
+        "timing", help="toppra trajectories: duration against the bang-bang bound, time to solve"
+    )
+    b_timing.add_argument("--out", default="results", help="output folder (default: results)")
+    b_timing.add_argument("--cases", type=int, default=20, help="random local moves per arm")
+    b_timing.add_argument("--quick", action="store_true", help="a few cases, for a smoke test")
+    b_timing.set_defaults(func=_bench_timing)
     scenes = sub.add_parser("scenes", help="regenerate the MJCF files in scenes/ from code")
     scenes.add_argument(
         "--check", action="store_true", help="only compare; exit 1 if a committed file differs"

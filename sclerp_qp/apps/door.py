@@ -39,9 +39,11 @@ from .output import (
     write_figures,
     write_paths,
     write_summary,
+    write_timed,
 )
-from .render import RenderUnavailable, render_motion
+from .render import GIF_FRAME_SECONDS, RenderUnavailable, render_motion
 from .scenes import scene_path
+from .timed import TimedMove, check_timing_options, time_moves, timeline, timing_summary
 
 L_REACH = BAXTER.reach
 """The seed's L = l2 + l3 + l5 + l8 (m): the hand's horizontal reach at the home pose."""
@@ -342,6 +344,8 @@ class DoorReport:
             moves, the door fitted to each row in the MuJoCo scene.
         files: Every file written.
         render_note: Why there are no renders (empty when they were made or not asked for).
+        timed: For each method, each move's timed trajectory (each move from rest to rest: the
+            hand holds the handle between them).
     """
 
     task: DoorTask
@@ -351,6 +355,7 @@ class DoorReport:
     gaps: dict[tuple[str, str], HandleGap]
     files: tuple[Path, ...]
     render_note: str = ""
+    timed: dict[str, tuple[TimedMove, ...]] = field(default_factory=dict)
 
     def max_gap(self, method: str = "qp") -> float:
         """The largest hand-to-handle distance (m) of ``method`` over the twist and open moves."""
@@ -375,15 +380,20 @@ def run_door(
     render: bool = False,
     force: bool = False,
     progress: Callable[[str], AbstractContextManager[object]] | None = None,
+    dt: float = 0.01,
+    velocity_scale: float = 1.0,
+    acceleration_scale: float = 1.0,
     **options: object,
 ) -> DoorReport:
     """Plan the door task with each method from ``q = 0``, write every output, measure the gap.
 
-    Writes ``DIR/<method>/<move>.csv``, ``DIR/<method>/path.png`` and ``joints.png``,
+    Writes ``DIR/<method>/<move>.csv``, ``DIR/<method>/path.png`` and ``joints.png``, the timed
+    trajectory of each move (:func:`sclerp_qp.time_parameterize`, from rest to rest) as
+    ``DIR/<method>/<move>_timed.csv`` sampled every ``dt`` and ``DIR/<method>/joints_timed.png``,
     ``DIR/comparison.png`` (two methods), ``DIR/summary.json`` and, with ``render``, MuJoCo
     images ``DIR/<method>/frame_<k>_<move>.png`` and ``DIR/<method>/motion.gif`` of the door
-    scene. The door's leaf and knob follow the hand (fitted to each row) in the renders and in
-    the hand-to-handle gap.
+    scene (at the trajectory's real speed). The door's leaf and knob follow the hand (fitted to
+    each row) in the renders and in the hand-to-handle gap.
 
     Args:
         out_dir: The output folder (see :func:`sclerp_qp.apps.output.prepare_out_dir`).
@@ -393,6 +403,9 @@ def run_door(
         force: Write into a non-empty folder that holds no earlier sclerp-qp output.
         progress: Called with a short message for each slow step; the step runs inside the
             context manager it returns (the CLI shows the elapsed time on stderr).
+        dt: Sampling step of the timed CSVs (s).
+        velocity_scale: Fraction of the velocity limits the trajectories use, in (0, 1].
+        acceleration_scale: Fraction of the acceleration limits, in (0, 1].
         **options: Passed to :func:`sclerp_qp.plan_sequence`.
 
     Raises:
@@ -400,6 +413,7 @@ def run_door(
         OutputFolderError: If the folder cannot be written (see ``prepare_out_dir``).
     """
     stage = progress or (lambda _message: nullcontext())
+    check_timing_options(dt, velocity_scale, acceleration_scale)
     methods = tuple(dict.fromkeys(methods))
     for method in methods:
         if method not in METHODS:
@@ -422,15 +436,22 @@ def run_door(
         for move, plan in zip(task.move_names, plans, strict=True)
         if move != "approach"
     }
+    scales = {"velocity_scale": velocity_scale, "acceleration_scale": acceleration_scale}
+    with stage("timing the moves with toppra"):
+        timed = {m: time_moves(robot, plans, **scales) for m, plans in results.items()}
     with stage("writing CSVs and figures"):
         summaries = write_paths(out, robot.names, task.move_names, results)
         files = [out / s.csv for s in summaries]
         files += write_figures(out, robot, task.move_names, results, f"{task.name} door task")
+        summaries, timed_files = write_timed(
+            out, robot, task.move_names, timed, summaries, dt, f"{task.name} door task"
+        )
+        files += timed_files
     note = ""
     if render:
         try:
             with stage("rendering the door scene"):
-                files += render_door(scene, task, results, out)
+                files += render_door(scene, task, results, out, timed)
         except RenderUnavailable as exc:
             note = f"renders skipped: {exc}"
     files.append(
@@ -453,10 +474,11 @@ def run_door(
                 }
                 for (method, move), g in gaps.items()
             },
+            timing=timing_summary(timed, dt, velocity_scale, acceleration_scale, through=False),
             render_note=note,
         )
     )
-    return DoorReport(task, out, results, summaries, gaps, tuple(files), note)
+    return DoorReport(task, out, results, summaries, gaps, tuple(files), note, timed)
 
 
 def door_playback(scene: DoorScene, task: DoorTask, plans: Sequence[PlanResult]) -> NDArray:
@@ -478,20 +500,43 @@ def render_door(
     task: DoorTask,
     results: dict[str, tuple[PlanResult, ...]],
     out_dir: Path,
+    timed: dict[str, tuple[TimedMove, ...]] | None = None,
 ) -> list[Path]:
     """Write MuJoCo key frames (the start and the end of each move) and a GIF for each method.
+
+    With ``timed`` the GIF shows the timed trajectories at their real speed (frames every
+    :data:`GIF_FRAME_SECONDS`), else the rows evenly.
 
     Raises:
         RenderUnavailable: If no OpenGL context can be made.
     """
     files = []
+    labels = ["start", *task.move_names]
     for method, plans in results.items():
+        if timed and method in timed:
+            t, q, _, _, move, starts = timeline(timed[method], GIF_FRAME_SECONDS)
+            qpos = door_qpos(scene, [task.move_names[k] for k in move], q)
+            ends = [int(np.argmin(np.abs(t - s))) for s in starts[1:]] + [len(t) - 1]
+            files += render_motion(
+                scene.model, qpos, [0, *ends], labels, out_dir / method, None, GIF_FRAME_SECONDS
+            )
+            continue
         ends = np.cumsum([p.rows for p in plans]) - 1
         files += render_motion(
             scene.model,
             door_playback(scene, task, plans),
             [0, *ends.tolist()],
-            ["start", *task.move_names],
+            labels,
             out_dir / method,
         )
     return files
+
+
+def door_qpos(scene: DoorScene, moves: Sequence[str], q: NDArray) -> NDArray[np.float64]:
+    """The scene's ``qpos`` for arm configurations ``q`` (m, 7), each in the named move: the
+    door closed during ``approach``, else fitted to the hand."""
+    rows = []
+    for move, row in zip(moves, q, strict=True):
+        door, knob = (0.0, 0.0) if move == "approach" else scene.fit_door(scene.hand_pose(row))
+        rows.append(scene.qpos(row, door, knob))
+    return np.array(rows)

@@ -5,6 +5,9 @@ The layout of an output folder ``DIR`` (the same for ``sclerp-qp door`` and ``sc
     DIR/summary.json              the table's numbers, the goals, the hinge check
     DIR/<method>/<move>.csv       one row per step: joint values (rad or m), then the end
                                   effector's x, y, z (m) and qw, qx, qy, qz in the world frame
+    DIR/<method>/<move>_timed.csv the timed trajectory sampled every dt: t (s), then the joint
+                                  positions, velocities (<joint>_vel) and accelerations
+                                  (<joint>_acc)
     DIR/<method>/path.png         plots, see :mod:`sclerp_qp.apps.plots`
 
 An existing folder is never wiped. It is written into when it is empty or holds an earlier output
@@ -18,7 +21,7 @@ import csv
 import json
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -31,6 +34,7 @@ from .._checks import as_transforms
 from ..errors import InvalidInputError
 from ..planning.result import PlanResult, Status
 from . import plots
+from .timed import TimedMove
 
 GENERATOR = "sclerp-qp"
 """The ``generator`` entry of every ``summary.json`` this package writes."""
@@ -62,6 +66,10 @@ class MoveSummary:
         repair: What the planner did where the screw path could not be followed.
         ms: Planning time (milliseconds).
         csv: The CSV file, relative to the output folder.
+        duration: The move's duration on its timed trajectory (s), nan if not timed.
+        t_start: When the move starts on that trajectory (s; 0 unless moves are timed through).
+        timed_csv: The timed CSV, relative to the output folder ("" if not timed).
+        timing_warning: The trajectory's warning (rows outside the limits), else "".
     """
 
     method: str
@@ -78,6 +86,10 @@ class MoveSummary:
     repair: str
     ms: float
     csv: str
+    duration: float = math.nan
+    t_start: float = 0.0
+    timed_csv: str = ""
+    timing_warning: str = ""
 
     @classmethod
     def of(cls, method: str, move: str, result: PlanResult, csv_path: str) -> MoveSummary:
@@ -251,6 +263,80 @@ def write_figures(
     return tuple(files)
 
 
+def timed_columns(names: Sequence[str]) -> list[str]:
+    """The header of a timed CSV: ``t``, the joints, ``<joint>_vel``, ``<joint>_acc``."""
+    return ["t", *names, *(f"{n}_vel" for n in names), *(f"{n}_acc" for n in names)]
+
+
+def write_timed_csv(path: Path, names: Sequence[str], move: TimedMove, dt: float) -> Path:
+    """Write ``move`` sampled every ``dt`` s (:data:`timed_columns`; SI units)."""
+    t, q, qd, qdd = move.sample(dt)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(timed_columns(names))
+        table = np.column_stack([t, q, qd, qdd]) + 0.0  # no "-0"
+        writer.writerows([[f"{v:.10g}" for v in row] for row in table])
+    return path
+
+
+def read_timed_csv(path: str | Path) -> tuple[tuple[str, ...], NDArray, NDArray, NDArray, NDArray]:
+    """Read back a CSV written by :func:`write_timed_csv`: ``(names, t, q, qd, qdd)``."""
+    with Path(path).open(newline="") as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], np.array(rows[1:], dtype=float).reshape(-1, len(rows[0]))
+    n = (len(header) - 1) // 3
+    if header[0] != "t" or header != timed_columns(header[1 : n + 1]):
+        raise InvalidInputError(f"{path}: not a timed CSV (t, joints, <joint>_vel, <joint>_acc)")
+    return (
+        tuple(header[1 : n + 1]),
+        body[:, 0],
+        body[:, 1 : n + 1],
+        body[:, n + 1 : 2 * n + 1],
+        body[:, 2 * n + 1 :],
+    )
+
+
+def write_timed(
+    out_dir: Path,
+    robot,
+    moves: Sequence[str],
+    timed: Mapping[str, Sequence[TimedMove]],
+    summaries: Sequence[MoveSummary],
+    dt: float,
+    title: str = "",
+) -> tuple[tuple[MoveSummary, ...], tuple[Path, ...]]:
+    """Write ``DIR/<method>/<move>_timed.csv`` and ``DIR/<method>/joints_timed.png``.
+
+    Returns:
+        The summaries with each move's duration, start, timed CSV and warning filled in, and
+        the files written.
+    """
+    files, rows = [], []
+    by_key = {(s.method, s.move): s for s in summaries}
+    for method, parts in timed.items():
+        for move, part in zip(moves, parts, strict=True):
+            relative = f"{method}/{move}_timed.csv"
+            files.append(write_timed_csv(out_dir / relative, robot.names, part, dt))
+            rows.append(
+                replace(
+                    by_key[(method, move)],
+                    duration=part.duration,
+                    t_start=part.start,
+                    timed_csv=relative,
+                    timing_warning=part.trajectory.warning,
+                )
+            )
+        name = f"{title}: {method}" if title else method
+        fig = plots.timed_figure(robot, parts, moves, f"{name}, timed joints (limits shaded)")
+        files.append(plots.save(fig, out_dir / method / "joints_timed.png"))
+    timed_keys = {(s.method, s.move) for s in rows}
+    rows += [s for s in summaries if (s.method, s.move) not in timed_keys]
+    order = {(s.method, s.move): i for i, s in enumerate(summaries)}
+    rows.sort(key=lambda s: order[(s.method, s.move)])
+    return tuple(rows), tuple(files)
+
+
 def write_summary(out_dir: Path, summaries: Sequence[MoveSummary], **extra: Any) -> Path:
     """Write ``DIR/summary.json``: the table's rows plus ``extra`` entries (JSON-serialisable)."""
     payload = {
@@ -282,6 +368,9 @@ def format_table(
         f"{'pos err mm':>10} {'rot err deg':>11} {'limit viol':>10} {'dev mm':>8} "
         f"{'dev deg':>7} {'ms':>8}"
     )
+    timed = any(math.isfinite(s.duration) for s in summaries)
+    if timed:
+        head += f" {'time s':>7}"
     if gaps is not None:
         head += f" {'gap mm':>7}"
     lines = [head, "-" * len(head)]
@@ -293,6 +382,8 @@ def format_table(
             f"{1e3 * s.max_deviation_position:>8.2f} "
             f"{math.degrees(s.max_deviation_orientation):>7.2f} {s.ms:>8.1f}"
         )
+        if timed:
+            line += f" {s.duration:>7.3f}" if math.isfinite(s.duration) else f" {'-':>7}"
         if gaps is not None:
             gap = gaps.get((s.method, s.move))
             line += f" {'-' if gap is None else f'{1e3 * gap:.3f}':>7}"

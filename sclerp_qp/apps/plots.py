@@ -166,6 +166,62 @@ def joints_figure(
     return fig
 
 
+TIMED_PLOT_STEP = 0.002
+"""Sampling step (s) of the curves in :func:`timed_figure`."""
+
+
+def timed_figure(robot, timed: Sequence, moves: Sequence[str], title: str = "") -> Figure:
+    """Each joint's position, velocity and acceleration against time, outside the limits shaded.
+
+    One row per joint, three columns (q, q̇, q̈); the shaded bands lie beyond the joint limits,
+    ``±velocity_limits`` and ``±acceleration_limits`` of the trajectory. Dotted vertical lines
+    separate the moves, which follow each other in time.
+
+    Args:
+        robot: The robot.
+        timed: One :class:`~sclerp_qp.apps.output.TimedMove` per move, in order.
+        moves: The move names.
+        title: The figure title.
+    """
+    from .timed import timeline
+
+    t, q, qd, qdd, _, starts = timeline(timed, TIMED_PLOT_STEP)
+    traj = timed[0].trajectory
+    n = q.shape[1]
+    fig = Figure(figsize=(12.0, 1.6 * n + 0.9), layout="constrained")
+    axes = fig.subplots(n, 3, sharex=True, squeeze=False)
+    units = _units(robot)
+    limits = (
+        (np.asarray(robot.lower), np.asarray(robot.upper)),
+        (-traj.velocity_limits, traj.velocity_limits),
+        (-traj.acceleration_limits, traj.acceleration_limits),
+    )
+    for j in range(n):
+        for col, (values, (lo, hi), kind) in enumerate(
+            zip((q, qd, qdd), limits, ("", "/s", "/s²"), strict=True)
+        ):
+            ax = axes[j, col]
+            span = max(hi[j] - lo[j], 1e-6)
+            y_min = min(lo[j], values[:, j].min()) - 0.08 * span
+            y_max = max(hi[j], values[:, j].max()) + 0.08 * span
+            ax.axhspan(y_min, lo[j], color="tab:red", alpha=0.15, lw=0)
+            ax.axhspan(hi[j], y_max, color="tab:red", alpha=0.15, lw=0)
+            ax.plot(t, values[:, j], color="k", lw=1.0)
+            for s in starts[1:]:
+                ax.axvline(s, color="0.5", lw=0.8, ls=":")
+            ax.set_ylim(y_min, y_max)
+            ax.set_ylabel(f"{robot.names[j]} ({units[j]}{kind})", fontsize="small")
+    for col, label in enumerate(("position", "velocity", "acceleration")):
+        axes[0, col].set_title(label, fontsize="medium", pad=14)
+        axes[-1, col].set_xlabel("t (s)")
+    for s, move in zip(starts, moves, strict=True):
+        axes[0, 0].annotate(
+            move, (s, 1.0), xycoords=("data", "axes fraction"), fontsize="small", va="bottom"
+        )
+    fig.suptitle(title or "timed joints; outside the limits shaded")
+    return fig
+
+
 def comparison_figure(
     robot, results: Mapping[str, Sequence[PlanResult]], moves: Sequence[str], title: str = ""
 ) -> Figure:

@@ -24,6 +24,10 @@ GIF_WIDTH, GIF_HEIGHT = 480, 360
 GIF_FRAMES = 60
 """Frames of an animated GIF (the rows are subsampled to this many)."""
 GIF_SECONDS = 4.0
+"""Length of a GIF of an untimed path (its rows shown evenly over this time)."""
+GIF_FRAME_SECONDS = 0.04
+"""Frame step of a GIF of a timed trajectory (25 fps), which then plays at the motion's real
+speed: a multiple of the GIF format's 10 ms unit."""
 
 
 class RenderUnavailable(SclerpQPError):
@@ -139,6 +143,7 @@ def render_motion(
     labels: Sequence[str],
     folder: str | Path,
     camera: Camera | None = None,
+    frame_seconds: float | None = None,
 ) -> list[Path]:
     """Write key frames ``folder/frame_<k>_<label>.png`` and ``folder/motion.gif``.
 
@@ -149,6 +154,10 @@ def render_motion(
         labels: One label per key frame (used in the file names).
         folder: Output folder.
         camera: The camera (default: :class:`Camera`).
+        frame_seconds: None: ``qpos`` are path rows, shown evenly over :data:`GIF_SECONDS`
+            (at most :data:`GIF_FRAMES` of them). Else ``qpos`` are samples of a timed motion
+            every ``frame_seconds`` (a multiple of 0.01 s), all shown, so the GIF plays at the
+            motion's real speed.
 
     Raises:
         RenderUnavailable: If no OpenGL context can be made.
@@ -159,8 +168,12 @@ def render_motion(
         save_png(image, folder / f"frame_{k}_{label}.png")
         for k, (label, image) in enumerate(zip(labels, stills, strict=True))
     ]
-    frames = render_frames(model, qpos[subsample(len(qpos))], camera, GIF_WIDTH, GIF_HEIGHT, False)
-    files.append(save_gif(frames, folder / "motion.gif", GIF_SECONDS))
+    if frame_seconds is None:
+        rows, seconds = qpos[subsample(len(qpos))], GIF_SECONDS
+    else:
+        rows, seconds = qpos, frame_seconds * len(qpos)
+    frames = render_frames(model, rows, camera, GIF_WIDTH, GIF_HEIGHT, False)
+    files.append(save_gif(frames, folder / "motion.gif", seconds))
     return files
 
 

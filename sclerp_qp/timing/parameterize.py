@@ -33,10 +33,16 @@ from .trajectory import Profile, Trajectory
 
 PATH_TOLERANCE = 2e-3
 """Default largest joint-space distance (rad or m) of the timed motion from the rows' polyline:
-half for dropping rows (simplification), half for rounding corners."""
+:data:`SIMPLIFY_SHARE` of it for dropping rows (simplification), the rest for rounding corners."""
+
+SIMPLIFY_SHARE = 0.5
+"""The part of the path tolerance spent on dropping rows."""
 
 INTERVALS = 200
-"""toppra grid intervals along each stop-to-stop part of a path (plus the piece boundaries)."""
+"""toppra grid intervals along the whole path (plus the piece boundaries), shared among its
+stop-to-stop parts by length, at least :data:`MIN_INTERVALS` each."""
+
+MIN_INTERVALS = 16
 
 MAX_RESOLVES = 3
 """How often the limits are tightened and toppra run again before the motion is slowed."""
@@ -105,7 +111,7 @@ def time_parameterize(
             bound, 0.0, (), time.perf_counter() - t_start, 0, warning,
         )  # fmt: skip
 
-    kept = simplify(distinct, path_tolerance / 2)
+    kept = simplify(distinct, SIMPLIFY_SHARE * path_tolerance)
     W = distinct[kept]
     u = np.diff(W, axis=0)
     u /= np.linalg.norm(u, axis=1)[:, None]
@@ -118,9 +124,11 @@ def time_parameterize(
     t_distinct = np.empty(len(distinct))
     profiles, stops, samples = [], [], []
     offset, resolves = 0.0, 0
+    total = float(np.linalg.norm(np.diff(W, axis=0), axis=1).sum())
     for lo, hi in pairwise(ends):
-        part = BlendedPath(W[lo : hi + 1], path_tolerance / 2)
-        grid, sd, k, tries = _solve(part, vlim, alim, int(intervals))
+        part = BlendedPath(W[lo : hi + 1], (1.0 - SIMPLIFY_SHARE) * path_tolerance)
+        share = max(MIN_INTERVALS, round(int(intervals) * part.length / total))
+        grid, sd, k, tries = _solve(part, vlim, alim, share)
         resolves += tries
         profile = _profile(part, grid, sd).scaled(k)
         mine = (segment >= lo) & (segment < hi)

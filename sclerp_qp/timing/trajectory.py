@@ -71,7 +71,7 @@ class Profile:
         return np.abs(qd).max(axis=0), np.abs(qdd).max(axis=0)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Trajectory:
     """A time-parameterised joint path from :func:`sclerp_qp.time_parameterize`.
 
@@ -99,6 +99,9 @@ class Trajectory:
         resolves: How often the limits had to be tightened after toppra's solution was checked.
         warning: Empty, or why the trajectory should not be run as is (rows outside the joint
             limits, e.g. a ``pinv`` path).
+        profile: The motion between the rows (what :meth:`at` and :meth:`sample` evaluate).
+
+    Trajectories compare (and hash) by identity.
     """
 
     t: NDArray[np.float64]

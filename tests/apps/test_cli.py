@@ -15,13 +15,15 @@ import pytest
 from sclerp_qp import robots
 from sclerp_qp.apps import cli
 from sclerp_qp.apps.door import MOVES, seed_task
-from sclerp_qp.apps.output import POSE_COLUMNS, read_csv
+from sclerp_qp.apps.output import POSE_COLUMNS, read_csv, read_timed_csv
+from sclerp_qp.timing.path import polyline_distance
 
 REPO = Path(__file__).resolve().parents[2]
 METHODS = ("pinv", "qp")
 DOOR_FILES = (
     {f"{m}/{move}.csv" for m in METHODS for move in MOVES}
-    | {f"{m}/{name}.png" for m in METHODS for name in ("path", "joints")}
+    | {f"{m}/{move}_timed.csv" for m in METHODS for move in MOVES}
+    | {f"{m}/{name}.png" for m in METHODS for name in ("path", "joints", "joints_timed")}
     | {"comparison.png", "summary.json"}
 )
 REACH = (1e-4 + 1e-9, 1e-3 + 1e-9)
@@ -80,6 +82,43 @@ def test_door_in_process_writes_every_file(door_run, capsys):
     check_door_folder(out)
 
 
+def check_timed_csv(path: Path, rows: np.ndarray, arm, dt: float, v_scale=1.0, a_scale=1.0):
+    """A timed CSV as a user checks it: uniform t from 0, at rest at both ends on the path's
+    first and last rows, the limits kept by finite differences, on the polyline of rows."""
+    names, t, q, qd, _ = read_timed_csv(path)
+    assert names == arm.names
+    steps = np.diff(t)
+    np.testing.assert_allclose(steps[:-1], dt, atol=1e-9)
+    assert 0.0 < steps[-1] <= dt + 1e-9
+    np.testing.assert_allclose(q[[0, -1]], rows[[0, -1]], atol=1e-9)
+    np.testing.assert_allclose(qd[[0, -1]], 0.0, atol=1e-9)
+    uniform = q if abs(steps[-1] - dt) < 1e-9 else q[:-1]
+    v = np.abs(np.diff(uniform, axis=0) / dt) / (v_scale * arm.velocity_limits)
+    a = np.abs(np.diff(uniform, 2, axis=0) / dt**2) / (a_scale * arm.acceleration_limits)
+    assert v.max() <= 1.01 and a.max() <= 1.05
+    assert polyline_distance(q, rows).max() <= 2e-3 + 1e-8
+    return t, q
+
+
+def test_door_writes_timed_trajectories(door_run):
+    _, out = door_run
+    arm = robots.baxter()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["timing"]["library"] == "toppra" and summary["timing"]["dt_s"] == 0.01
+    for row in summary["moves"]:
+        rows = read_csv(out / row["csv"]).q
+        assert row["timed_csv"] == f"{row['method']}/{row['move']}_timed.csv"
+        t, _ = check_timed_csv(out / row["timed_csv"], rows, arm, 0.01)
+        assert t[0] == 0.0 and t[-1] == pytest.approx(row["duration"], abs=1e-9)
+        # pinv's rows leave the joint limits: timed, but the trajectory says so.
+        if row["method"] == "pinv":
+            assert "outside the joint limits" in row["timing_warning"]
+        else:
+            assert row["timing_warning"] == ""
+    total = sum(r["duration"] for r in summary["moves"] if r["method"] == "qp")
+    assert summary["timing"]["methods"]["qp"]["duration_s"] == pytest.approx(total)
+
+
 def test_door_table_lists_every_method_and_move(tmp_path, capsys):
     """The table on stdout: one line per method and move; progress on stderr."""
     out = tmp_path / "qp-only"
@@ -89,6 +128,10 @@ def test_door_table_lists_every_method_and_move(tmp_path, capsys):
     table = [ln for ln in lines if ln and ln[0] == "qp"]
     assert [ln[1] for ln in table] == list(MOVES)
     assert all(ln[3] == "yes" for ln in table)
+    assert "time s" in captured.out
+    summary = json.loads((out / "summary.json").read_text())
+    durations = [m["duration"] for m in summary["moves"]]
+    assert [float(ln[11]) for ln in table] == pytest.approx(durations, abs=1e-3)
     assert "planning the seed door task with qp" in captured.err
     assert "hand-to-handle gap" in captured.out
     assert not (out / "pinv").exists() and not (out / "comparison.png").exists()
@@ -154,6 +197,33 @@ def test_plan_with_a_screw_description_file(tmp_path, suffix, capsys):
         )
     assert (out / "comparison.png").is_file() and (out / "summary.json").is_file()
     assert "goal2" in capsys.readouterr().out
+
+
+def test_plan_times_one_trajectory_through_its_goals(tmp_path, capsys):
+    """Two goals: the second move's timed CSV continues the first's clock; scales apply."""
+    out = tmp_path / "plan"
+    goals = ["--goal", "0.45,0.35,0.2,0,1,0,0", "--goal", "0.5,0.1,0.3,0,1,0,0"]
+    argv = [*PLAN, *goals, "--method", "qp", "--out", str(out), "--dt", "0.005"]
+    assert cli.main([*argv, "--velocity-scale", "0.5", "--acceleration-scale", "0.5"]) == 0
+    arm = robots.scara()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["timing"]["through_moves"] is True
+    assert summary["timing"]["velocity_scale"] == 0.5
+    ends = []
+    for row in summary["moves"]:
+        _, t, q, qd, _ = read_timed_csv(out / row["timed_csv"])
+        rows = read_csv(out / row["csv"]).q
+        np.testing.assert_allclose(q[[0, -1]], rows[[0, -1]], atol=2e-3)
+        v = np.abs(np.diff(q[:-1], axis=0) / 0.005) / (0.5 * arm.velocity_limits)
+        assert v.max() <= 1.01
+        assert t[0] == pytest.approx(row["t_start"]) and t[-1] - t[0] == pytest.approx(
+            row["duration"]
+        )
+        ends.append((t[0], t[-1], qd[0], qd[-1]))
+    assert ends[0][0] == 0.0 and ends[1][0] == pytest.approx(ends[0][1])
+    np.testing.assert_allclose(ends[0][2], 0.0, atol=1e-9)
+    np.testing.assert_allclose(ends[1][3], 0.0, atol=1e-9)
+    assert (out / "qp" / "joints_timed.png").is_file()
 
 
 def test_plan_with_a_model_file(tmp_path):
@@ -239,6 +309,15 @@ PLAN = ["plan", "--robot", "scara", "--start", "0,0,0.1,0"]
         (["door", "--task", "seed", "--door-angle", "30"], "--door-angle applies to --task hinge"),
         (["door", "--task", "hinge", "--door-angle", "120"], "outside the hinge's range [0, 90]"),
         (["door", "--method", "rrt"], "argument --method: invalid choice: 'rrt'"),
+        (
+            ["door", "--velocity-scale", "1.5"],
+            "velocity_scale (--velocity-scale) must be in (0, 1]",
+        ),
+        (
+            [*PLAN, "--goal", "0.5,0,0.3,1,0,0,0", "--acceleration-scale", "0"],
+            "acceleration_scale (--acceleration-scale) must be in (0, 1]",
+        ),
+        (["door", "--dt", "-0.01"], "dt (--dt) must be a positive number of seconds"),
         (["plan", "--robot", "scara"], "the following arguments are required: --start, --goal"),
     ],
 )
@@ -259,7 +338,7 @@ def test_bad_screw_files(tmp_path, capsys):
     line = bad(
         ["plan", "--robot", str(extra), "--start", "0,0,0", "--goal", "0,0,0,1,0,0,0"], capsys
     )
-    assert "unknown key in extra.json 'colour'; valid choices: axes" in line
+    assert "unknown key in extra.json 'colour'; valid choices: acceleration_limits, axes" in line
     lacking = tmp_path / "lacking.json"
     lacking.write_text(json.dumps({k: v for k, v in SCREW_ARM.items() if k != "home"}))
     line = bad(

@@ -6,6 +6,7 @@ process got (skipped with the reason where it is none); the subprocess test sets
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -98,8 +99,16 @@ def test_door_renders_with_egl_in_a_subprocess(tmp_path):
     for name in names:
         image = np.asarray(Image.open(out / "qp" / f"{name}.png"))
         assert image.shape == (render.HEIGHT, render.WIDTH, 3) and image.std() > 5.0
+    # The GIF plays at the trajectory's real speed: 40 ms frames over the timed duration.
     gif = Image.open(out / "qp" / "motion.gif")
-    assert gif.n_frames == render.GIF_FRAMES
+    frames = []
+    for k in range(gif.n_frames):
+        gif.seek(k)
+        frames.append(gif.info["duration"])
+    assert set(frames) == {1000 * render.GIF_FRAME_SECONDS}
+    summary = json.loads((out / "summary.json").read_text())
+    total = summary["timing"]["methods"]["qp"]["duration_s"]
+    assert abs(sum(frames) / 1000 - total) <= 2 * render.GIF_FRAME_SECONDS
 
 
 def test_view_without_a_display_says_why(scene, monkeypatch):

@@ -1,0 +1,203 @@
+"""Benchmark: toppra trajectories of planned paths against the bang-bang bound.
+
+Run with ``sclerp-qp bench timing``. Per bundled arm, random local moves (as ``bench plan``'s
+local set: q_start uniform inside the limits with 5% margins, goal = FK of
+clip(q_start + U(-0.5, 0.5))) are planned with ``qp`` and timed with
+:func:`sclerp_qp.time_parameterize`. Every trajectory is checked as a user would: sampled every
+1 ms, velocity and acceleration by finite differences against the limits, distance of the
+samples from the rows' polyline. The duration is compared with the rest-to-rest bang-bang time of
+the slowest joint over its total travel, a bound no trajectory beats. For contrast, toppra's own
+recipe (a cubic ``SplineInterpolator`` through the rows, default grid, no check) is timed and
+checked the same way.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from importlib.metadata import version
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import toppra
+import toppra.algorithm
+import toppra.constraint
+
+from ...planning.planner import plan, plan_sequence
+from ...robot import bundled as robots
+from ...timing import time_parameterize
+from ...timing.path import polyline_distance
+from ._table import markdown_table
+
+DT = 1e-3
+"""Sampling step (s) of the finite-difference check."""
+
+
+class Case(NamedTuple):
+    """One timed path.
+
+    Attributes:
+        ratio: Duration / bang-bang bound.
+        seconds: Time to compute the trajectory (s).
+        v: Largest |velocity| / limit by 1 ms finite differences.
+        a: Largest |acceleration| / limit by 1 ms finite differences.
+        deviation: Largest distance of the 1 ms samples from the rows' polyline (rad).
+        stops: Stops inside the motion (where the rows turn back).
+        spline_a: The same for toppra's spline recipe: acceleration / limit.
+        spline_outside: How far its samples leave the joint limits (rad).
+        spline_deviation: Its largest distance from the rows' polyline (rad).
+    """
+
+    ratio: float
+    seconds: float
+    v: float
+    a: float
+    deviation: float
+    stops: int
+    spline_a: float
+    spline_outside: float
+    spline_deviation: float
+
+
+def _differences(q: np.ndarray, vlim: np.ndarray, alim: np.ndarray) -> tuple[float, float]:
+    v = np.diff(q, axis=0) / DT
+    a = np.diff(q, 2, axis=0) / DT**2
+    return float((np.abs(v) / vlim).max()), float((np.abs(a) / alim).max())
+
+
+def _spline_recipe(robot, rows: np.ndarray) -> np.ndarray:
+    """toppra's documented recipe: a cubic spline through the rows, default grid; 1 ms samples."""
+    vlim, alim = robot.velocity_limits, robot.acceleration_limits
+    path = toppra.SplineInterpolator(np.linspace(0.0, 1.0, len(rows)), rows)
+    constraints = [
+        toppra.constraint.JointVelocityConstraint(np.column_stack([-vlim, vlim])),
+        toppra.constraint.JointAccelerationConstraint(np.column_stack([-alim, alim])),
+    ]
+    algo = toppra.algorithm.TOPPRA(constraints, path, parametrizer="ParametrizeConstAccel")
+    traj = algo.compute_trajectory()
+    return traj(np.arange(0.0, traj.duration, DT))
+
+
+def _case(robot, rows: np.ndarray, path) -> Case:
+    t0 = time.perf_counter()
+    traj = time_parameterize(robot, path)
+    seconds = time.perf_counter() - t0
+    t, q, _, _ = traj.sample(DT)
+    q = q[:-1] if len(t) > 1 and t[-1] - t[-2] < DT * (1 - 1e-9) else q
+    v, a = _differences(q, traj.velocity_limits, traj.acceleration_limits)
+    sq_ = _spline_recipe(robot, rows)
+    _, spline_a = _differences(sq_, robot.velocity_limits, robot.acceleration_limits)
+    outside = np.maximum(robot.lower - sq_, 0.0) + np.maximum(sq_ - robot.upper, 0.0)
+    return Case(
+        ratio=traj.optimality_ratio,
+        seconds=seconds,
+        v=v,
+        a=a,
+        deviation=float(polyline_distance(q, rows).max()),
+        stops=len(traj.stops),
+        spline_a=spline_a,
+        spline_outside=float(outside.max()),
+        spline_deviation=float(polyline_distance(sq_[::5], rows).max()),
+    )
+
+
+def _local_goal(robot, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    margin = 0.05 * (robot.upper - robot.lower)
+    lo, hi = robot.lower + margin, robot.upper - margin
+    q0 = rng.uniform(lo, hi)
+    return q0, robot.fk(np.clip(q0 + rng.uniform(-0.5, 0.5, robot.n), lo, hi))
+
+
+def run(out_dir: str | Path = "results", cases: int = 20, quick: bool = False) -> str:
+    """Time random local moves on every bundled arm, print and write ``bench_timing.md``/``.json``.
+
+    Args:
+        out_dir: Folder for the result files (created if missing).
+        cases: Random local moves per arm (plus one two-goal ``plan_sequence`` per 5 cases).
+        quick: Three cases per arm, for a smoke test.
+
+    Returns:
+        The markdown table.
+    """
+    cases = 3 if quick else cases
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    rows_out, record = [], {}
+    for name in robots.BUNDLED:
+        robot = robots.get(name)
+        rng = np.random.default_rng(11)
+        results: dict[str, list[Case]] = {"move": [], "sequence": []}
+        for i in range(cases):
+            q0, goal = _local_goal(robot, rng)
+            res = plan(robot, q0, goal, method="qp")
+            results["move"].append(_case(robot, res.q, res))
+            if i % 5 == 0:
+                _, goal2 = _local_goal(robot, rng)
+                seq = plan_sequence(robot, q0, [goal, goal2], method="qp")
+                rows = np.vstack([seq[0].q, seq[1].q[1:]])
+                results["sequence"].append(_case(robot, rows, seq))
+        for kind, found in results.items():
+            if not found:
+                continue
+            ratio = np.array([c.ratio for c in found])
+            ms = 1e3 * np.array([c.seconds for c in found])
+            free = np.array([c.stops == 0 for c in found])
+            rows_out.append(
+                [
+                    name,
+                    kind,
+                    str(len(found)),
+                    f"{np.median(ratio):.2f} / {ratio.max():.2f}",
+                    f"{(ratio <= 2.0).sum()} / {len(found)}",
+                    f"{ratio[free].max():.2f}" if free.any() else "–",
+                    str(int((~free).sum())),
+                    f"{max(c.v for c in found):.4f} / {max(c.a for c in found):.4f}",
+                    f"{1e3 * max(c.deviation for c in found):.2f}",
+                    f"{np.median(ms):.0f} / {ms.max():.0f}",
+                    f"{max(c.spline_a for c in found):.3f}",
+                    f"{1e3 * max(c.spline_outside for c in found):.1f}",
+                    f"{1e3 * max(c.spline_deviation for c in found):.1f}",
+                ]
+            )
+            record[f"{name}/{kind}"] = [c._asdict() for c in found]
+    columns = (
+        "arm",
+        "path",
+        "cases",
+        "duration / bound, median / max",
+        "within 2× bound",
+        "max ratio, paths without stops",
+        "paths with stops",
+        "max v / limit, a / limit (1 ms diff.)",
+        "max dev. (mrad)",
+        "ms to time, median / max",
+        "spline recipe: max a / limit",
+        "spline: outside limits (mrad)",
+        "spline: dev. (mrad)",
+    )
+    table = markdown_table(columns, rows_out, text_columns=2)
+    note = (
+        f"toppra {version('toppra')}, numpy {np.__version__}, Python "
+        f"{platform.python_version()}, {platform.machine()}, {os.cpu_count()} CPUs, 1-min load "
+        f"average {load:.2f} at the start{' (quick run)' if quick else ''}. *bound*: the "
+        "rest-to-rest bang-bang time of the slowest joint over its total travel. *stops*: the "
+        "rows turn back by more than 90° somewhere (a repaired path's zig-zag, or the second goal "
+        "of a sequence), the motion must stop there and the bound, blind to it, is loose. *spline "
+        "recipe*: `toppra.SplineInterpolator` through the rows, default grid, no check."
+    )
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    command = "sclerp-qp bench timing" + (" --quick" if quick else f" --cases {cases}")
+    (out / "bench_timing.md").write_text(
+        f"# Timed trajectories (toppra)\n\n`{command}`\n\n{table}\n\n{note}\n", encoding="utf-8"
+    )
+    payload = {"command": command, "toppra": version("toppra"), "load_average_1min": load}
+    (out / "bench_timing.json").write_text(
+        json.dumps({**payload, "cases": record}, indent=2) + "\n", encoding="utf-8"
+    )
+    print(table)
+    print()
+    print(note)
+    return table
