@@ -143,7 +143,11 @@ def test_hinge_task_qp_path_keeps_the_hand_on_the_handle(hinge_report):
 def test_run_door_report_and_files(hinge_report):
     report = hinge_report
     names = {p.relative_to(report.out_dir).as_posix() for p in report.files}
-    expected = {f"qp/{m}.csv" for m in MOVES} | {"qp/path.png", "qp/joints.png", "summary.json"}
+    expected = (
+        {f"qp/{m}.csv" for m in MOVES}
+        | {f"qp/{m}_timed.csv" for m in MOVES}
+        | {"qp/path.png", "qp/joints.png", "qp/joints_timed.png", "summary.json"}
+    )
     assert names == expected  # one method: no comparison figure
     assert all(p.is_file() for p in report.files)
     assert "gap mm" in report.table()
@@ -166,3 +170,23 @@ def test_bad_door_inputs(scene):
 def test_rotation_angle():
     c, s = math.cos(0.7), math.sin(0.7)
     assert rotation_angle(np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])) == pytest.approx(0.7)
+
+
+def test_run_door_times_each_move_from_rest_to_rest(hinge_report):
+    report = hinge_report
+    for planned, part in zip(report.results["qp"], report.timed["qp"], strict=True):
+        traj = part.trajectory
+        assert part.start == 0.0 and part.end == traj.duration > 0.0
+        q, qd, _ = traj.at([0.0, traj.duration])
+        np.testing.assert_allclose(q, planned.q[[0, -1]], atol=1e-12)
+        np.testing.assert_allclose(qd, 0.0, atol=1e-9)
+    durations = [s.duration for s in report.summaries]
+    assert durations == [p.duration for p in report.timed["qp"]]
+    assert "time s" in report.table()
+
+
+def test_run_door_refuses_bad_timing_options_before_planning():
+    with pytest.raises(InvalidInputError, match=r"velocity_scale \(--velocity-scale\)"):
+        run_door("/nonexistent/never-written", methods=("qp",), velocity_scale=2.0)
+    with pytest.raises(InvalidInputError, match=r"dt \(--dt\) must be a positive number"):
+        run_door("/nonexistent/never-written", methods=("qp",), dt=0.0)

@@ -20,10 +20,15 @@ from sclerp_qp.apps.output import (
     pose_columns,
     prepare_out_dir,
     read_csv,
+    read_timed_csv,
+    timed_columns,
     write_csv,
     write_paths,
     write_summary,
+    write_timed_csv,
 )
+from sclerp_qp.apps.timed import time_moves, timeline
+from sclerp_qp.errors import InvalidInputError
 from sclerp_qp.planning.result import PlanResult, Status
 
 
@@ -145,3 +150,36 @@ def test_summary_and_table(arm, tmp_path):
     assert len(lines) == 4 and "gap mm" in lines[0]
     assert lines[3].split()[:4] == ["qp", "approach", "12", "yes"]
     assert lines[3].split()[-1] == "0.400" and lines[2].split()[-1] == "-"
+
+
+def test_timed_csv_round_trip(arm, tmp_path):
+    plan = joint_line(arm, np.zeros(7), np.array([0.4, -0.5, 0.3, 1.2, -0.4, 0.8, 1.5]))
+    (part,) = time_moves(arm, [plan], velocity_scale=0.8)
+    path = write_timed_csv(tmp_path / "m_timed.csv", arm.names, part, 0.02)
+    header = path.read_text().splitlines()[0].split(",")
+    assert header == timed_columns(arm.names) == ["t", *arm.names, *(
+        f"{n}_vel" for n in arm.names), *(f"{n}_acc" for n in arm.names)]  # fmt: skip
+    names, t, q, qd, qdd = read_timed_csv(path)
+    assert names == arm.names and t[0] == 0.0 and t[-1] == pytest.approx(part.duration)
+    q_ref, qd_ref, qdd_ref = part.trajectory.at(t)
+    np.testing.assert_allclose(q, q_ref, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(qd, qd_ref, rtol=1e-9, atol=1e-8)  # t is written to 10 digits
+    np.testing.assert_allclose(qdd, qdd_ref, rtol=1e-9, atol=1e-9)
+    with pytest.raises(InvalidInputError, match="not a timed CSV"):
+        read_timed_csv(write_csv(tmp_path / "m.csv", arm.names, plan))
+
+
+def test_moves_timed_through_share_one_clock(arm):
+    q1, q2 = np.full(7, 0.3), np.array([0.3, -0.2, 0.6, 0.9, 0.3, 0.5, 0.3])
+    plans = [joint_line(arm, np.zeros(7), q1), joint_line(arm, q1, q2)]
+    apart = time_moves(arm, plans)
+    through = time_moves(arm, plans, through=True)
+    assert through[0].trajectory is through[1].trajectory
+    assert through[0].end == through[1].start > 0.0
+    # The corner is no turn back, so the motion need not stop there: faster than rest to rest.
+    assert through[1].end < apart[0].duration + apart[1].duration
+    t, q, _, _, move, starts = timeline(apart, 0.01)
+    assert starts[1] == pytest.approx(apart[0].duration)
+    assert t[-1] == pytest.approx(apart[0].duration + apart[1].duration)
+    np.testing.assert_allclose(q[np.argmin(np.abs(t - starts[1]))], q1, atol=1e-3)  # at rest
+    assert set(move.tolist()) == {0, 1}
