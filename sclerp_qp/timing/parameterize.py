@@ -301,7 +301,7 @@ def _profile(path: BlendedPath, grid: NDArray, sd: NDArray) -> Profile:
     h = np.diff(grid)
     dt = 2.0 * h / (sd[:-1] + sd[1:])
     u = (sd[1:] ** 2 - sd[:-1] ** 2) / (2.0 * h)
-    k = path.piece((grid[:-1] + grid[1:]) / 2)
+    k = path.interval_pieces(grid)
     t0 = np.concatenate([[0.0], np.cumsum(dt)[:-1]])
     return Profile(t0, dt, grid[:-1] - path.starts[k], sd[:-1], u, path.coeffs[k])
 

@@ -29,6 +29,9 @@ from numpy.typing import NDArray
 
 _TINY = 1e-12
 
+MIN_GAP = 1e-8
+"""Smallest toppra grid interval, relative to the path's length."""
+
 
 def simplify(rows: NDArray[np.float64], tolerance: float) -> NDArray[np.intp]:
     """Indices of the rows that Ramer–Douglas–Peucker keeps (first and last always).
@@ -162,6 +165,10 @@ class BlendedPath(toppra.interpolator.AbstractGeometricPath):
         the joint acceleration is linear in ``s`` between gridpoints of one piece and toppra's
         constraints at the gridpoints hold everywhere. The short interval carries the left
         piece's ``q''`` up to (almost) the boundary, where toppra evaluates the right one's.
+        A point closer than :data:`MIN_GAP` (relative to the length) to the one before it is
+        left out: a sliver of a piece (a line between two blends that nearly meet) would give
+        toppra an interval too short to be well conditioned. Such an interval belongs to the
+        piece at its right end (:meth:`interval_pieces`).
         """
         bounds = self.boundaries
         h = self.length / max(intervals, 1)
@@ -173,5 +180,17 @@ class BlendedPath(toppra.interpolator.AbstractGeometricPath):
                 eps = min(1e-3 * (hi - lo), 1e-6 * self.length)
                 if hi - eps > grid[-1][-1]:
                     grid.append([hi - eps])
-        grid.append([self.length])
-        return np.concatenate(grid)
+        points = np.concatenate(grid)
+        keep = [0.0]
+        gap = MIN_GAP * self.length
+        for s in points[1:-1]:
+            if s - keep[-1] >= gap:
+                keep.append(float(s))
+        if self.length - keep[-1] < gap and len(keep) > 1:
+            keep.pop()
+        return np.array([*keep, self.length])
+
+    def interval_pieces(self, grid: NDArray[np.float64]) -> NDArray[np.intp]:
+        """The piece each grid interval lies on: the one at its right end (from the left)."""
+        h = np.diff(grid)
+        return self.piece(grid[1:] - 1e-9 * h)

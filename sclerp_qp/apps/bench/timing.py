@@ -41,6 +41,8 @@ class Case(NamedTuple):
 
     Attributes:
         ratio: Duration / bang-bang bound.
+        path_ratio: Duration / the larger of that bound and the along-the-path bound
+            (:func:`path_speed_time`).
         seconds: Time to compute the trajectory (s).
         v: Largest |velocity| / limit by 1 ms finite differences.
         a: Largest |acceleration| / limit by 1 ms finite differences.
@@ -52,6 +54,7 @@ class Case(NamedTuple):
     """
 
     ratio: float
+    path_ratio: float
     seconds: float
     v: float
     a: float
@@ -62,14 +65,22 @@ class Case(NamedTuple):
     spline_deviation: float
 
 
+def path_speed_time(rows: np.ndarray, velocity_limits: np.ndarray) -> float:
+    """The time to run along the rows' polyline at full speed with unlimited acceleration:
+    ``Σ_segments max_j |Δq_j| / v_j``. No motion along the rows is faster (it ignores the
+    ≤ 2 mrad corner blends)."""
+    return float((np.abs(np.diff(rows, axis=0)) / velocity_limits).max(axis=1).sum())
+
+
 def _differences(q: np.ndarray, vlim: np.ndarray, alim: np.ndarray) -> tuple[float, float]:
     v = np.diff(q, axis=0) / DT
     a = np.diff(q, 2, axis=0) / DT**2
     return float((np.abs(v) / vlim).max()), float((np.abs(a) / alim).max())
 
 
-def _spline_recipe(robot, rows: np.ndarray) -> np.ndarray:
-    """toppra's documented recipe: a cubic spline through the rows, default grid; 1 ms samples."""
+def _spline_recipe(robot, rows: np.ndarray) -> np.ndarray | None:
+    """toppra's documented recipe: a cubic spline through the rows, default grid; 1 ms samples
+    (None where toppra finds no parameterisation)."""
     vlim, alim = robot.velocity_limits, robot.acceleration_limits
     path = toppra.SplineInterpolator(np.linspace(0.0, 1.0, len(rows)), rows)
     constraints = [
@@ -78,6 +89,8 @@ def _spline_recipe(robot, rows: np.ndarray) -> np.ndarray:
     ]
     algo = toppra.algorithm.TOPPRA(constraints, path, parametrizer="ParametrizeConstAccel")
     traj = algo.compute_trajectory()
+    if traj is None:
+        return None
     return traj(np.arange(0.0, traj.duration, DT))
 
 
@@ -88,20 +101,36 @@ def _case(robot, rows: np.ndarray, path) -> Case:
     t, q, _, _ = traj.sample(DT)
     q = q[:-1] if len(t) > 1 and t[-1] - t[-2] < DT * (1 - 1e-9) else q
     v, a = _differences(q, traj.velocity_limits, traj.acceleration_limits)
-    sq_ = _spline_recipe(robot, rows)
-    _, spline_a = _differences(sq_, robot.velocity_limits, robot.acceleration_limits)
-    outside = np.maximum(robot.lower - sq_, 0.0) + np.maximum(sq_ - robot.upper, 0.0)
+    spline = _spline_recipe(robot, rows)
+    if spline is None:
+        spline_a = spline_outside = spline_deviation = float("nan")
+    else:
+        _, spline_a = _differences(spline, robot.velocity_limits, robot.acceleration_limits)
+        outside = np.maximum(robot.lower - spline, 0.0) + np.maximum(spline - robot.upper, 0.0)
+        spline_outside = float(outside.max())
+        spline_deviation = float(polyline_distance(spline[::5], rows).max())
+    along = path_speed_time(rows, traj.velocity_limits)
     return Case(
         ratio=traj.optimality_ratio,
+        path_ratio=traj.duration / max(traj.lower_bound, along),
         seconds=seconds,
         v=v,
         a=a,
         deviation=float(polyline_distance(q, rows).max()),
         stops=len(traj.stops),
         spline_a=spline_a,
-        spline_outside=float(outside.max()),
-        spline_deviation=float(polyline_distance(sq_[::5], rows).max()),
+        spline_outside=spline_outside,
+        spline_deviation=spline_deviation,
     )
+
+
+def _worst(values, scale: float = 1.0, digits: int = 3) -> str:
+    """The largest finite value, and how many were nan (the recipe failed)."""
+    values = np.array(list(values), dtype=float)
+    finite = values[np.isfinite(values)]
+    text = f"{scale * finite.max():.{digits}f}" if len(finite) else "–"
+    failed = len(values) - len(finite)
+    return text + (f" ({failed} failed)" if failed else "")
 
 
 def _local_goal(robot, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -142,6 +171,7 @@ def run(out_dir: str | Path = "results", cases: int = 20, quick: bool = False) -
             if not found:
                 continue
             ratio = np.array([c.ratio for c in found])
+            path_ratio = np.array([c.path_ratio for c in found])
             ms = 1e3 * np.array([c.seconds for c in found])
             free = np.array([c.stops == 0 for c in found])
             rows_out.append(
@@ -152,13 +182,14 @@ def run(out_dir: str | Path = "results", cases: int = 20, quick: bool = False) -
                     f"{np.median(ratio):.2f} / {ratio.max():.2f}",
                     f"{(ratio <= 2.0).sum()} / {len(found)}",
                     f"{ratio[free].max():.2f}" if free.any() else "–",
+                    f"{np.median(path_ratio):.2f} / {path_ratio.max():.2f}",
                     str(int((~free).sum())),
                     f"{max(c.v for c in found):.4f} / {max(c.a for c in found):.4f}",
                     f"{1e3 * max(c.deviation for c in found):.2f}",
                     f"{np.median(ms):.0f} / {ms.max():.0f}",
-                    f"{max(c.spline_a for c in found):.3f}",
-                    f"{1e3 * max(c.spline_outside for c in found):.1f}",
-                    f"{1e3 * max(c.spline_deviation for c in found):.1f}",
+                    _worst(c.spline_a for c in found),
+                    _worst((c.spline_outside for c in found), 1e3, 1),
+                    _worst((c.spline_deviation for c in found), 1e3, 1),
                 ]
             )
             record[f"{name}/{kind}"] = [c._asdict() for c in found]
@@ -169,6 +200,7 @@ def run(out_dir: str | Path = "results", cases: int = 20, quick: bool = False) -
         "duration / bound, median / max",
         "within 2× bound",
         "max ratio, paths without stops",
+        "duration / path bound, median / max",
         "paths with stops",
         "max v / limit, a / limit (1 ms diff.)",
         "max dev. (mrad)",
@@ -182,10 +214,13 @@ def run(out_dir: str | Path = "results", cases: int = 20, quick: bool = False) -
         f"toppra {version('toppra')}, numpy {np.__version__}, Python "
         f"{platform.python_version()}, {platform.machine()}, {os.cpu_count()} CPUs, 1-min load "
         f"average {load:.2f} at the start{' (quick run)' if quick else ''}. *bound*: the "
-        "rest-to-rest bang-bang time of the slowest joint over its total travel. *stops*: the "
-        "rows turn back by more than 90° somewhere (a repaired path's zig-zag, or the second goal "
-        "of a sequence), the motion must stop there and the bound, blind to it, is loose. *spline "
-        "recipe*: `toppra.SplineInterpolator` through the rows, default grid, no check."
+        "rest-to-rest bang-bang time of the slowest joint over its total travel. *path bound*: "
+        "the larger of that and the sum over the rows' segments of max_j |Δq_j| / v_j, the time "
+        "along the rows at full speed with unlimited acceleration (a bound only for motions "
+        "along the rows). *stops*: the rows turn back by more than 90° somewhere (a repaired "
+        "path's zig-zag, or the second goal of a sequence); the motion must stop there and the "
+        "bounds, blind to it, are loose. *spline recipe*: `toppra.SplineInterpolator` through "
+        "the rows, default grid, no check (*failed*: toppra found no parameterisation)."
     )
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
