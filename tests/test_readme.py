@@ -22,3 +22,18 @@ def test_api_in_ten_lines_runs():
     assert len(segs) == 2 and all(s.success for s in segs)
     assert (segs[1].q[0] == segs[0].q[-1]).all()
     assert abs(robot.fk(res.q[-1])[:3, 3] - scope["T_goal"][:3, 3]).max() <= 1e-4
+
+
+def test_timing_block_runs():
+    import numpy as np
+
+    scope: dict = {}
+    exec(compile(_block("## Timing"), "README.md", "exec"), scope)
+    traj, seq, robot = scope["traj"], scope["seq"], scope["robot"]
+    t, q = scope["t"], scope["q"]
+    assert t[0] == 0.0 and abs(t[-1] - traj.duration) < 1e-12
+    assert 1.0 - 1e-3 <= traj.optimality_ratio <= 2.0 and traj.warning == ""
+    dq = np.diff(q[:-1], axis=0) / 1e-3
+    assert (np.abs(dq) <= 1.01 * robot.velocity_limits).all()
+    assert (seq.velocity_limits == 0.5 * robot.velocity_limits).all()
+    assert seq.duration > traj.duration
