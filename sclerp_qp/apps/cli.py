@@ -345,13 +345,18 @@ def _plan(args: argparse.Namespace) -> int:
 
         try:
             with stage("rendering"):
-                for method in results:
+                for method, plans in results.items():
                     t, q, _, _, _, starts = timeline(timed[method], GIF_FRAME_SECONDS)
-                    frames = _robot_qpos(robot, [q])
                     ends = [int(np.argmin(np.abs(t - s))) for s in starts[1:]] + [len(t) - 1]
-                    keys, labels = [0, *ends], ["start", *moves]
+                    rows = [0, *(np.cumsum([p.rows for p in plans]) - 1).tolist()]
                     files += render_motion(
-                        robot.model, frames, keys, labels, out / method, None, GIF_FRAME_SECONDS
+                        robot.model,
+                        _robot_qpos(robot, [q]),
+                        [0, *ends],
+                        ["start", *moves],
+                        out / method,
+                        frame_seconds=GIF_FRAME_SECONDS,
+                        stills=qpos[method][rows],
                     )
         except RenderUnavailable as exc:
             note = f"renders skipped: {exc}"

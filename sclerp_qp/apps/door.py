@@ -513,22 +513,23 @@ def render_door(
     files = []
     labels = ["start", *task.move_names]
     for method, plans in results.items():
+        rows = door_playback(scene, task, plans)
+        keys = [0, *(np.cumsum([p.rows for p in plans]) - 1).tolist()]
         if timed and method in timed:
             t, q, _, _, move, starts = timeline(timed[method], GIF_FRAME_SECONDS)
             qpos = door_qpos(scene, [task.move_names[k] for k in move], q)
             ends = [int(np.argmin(np.abs(t - s))) for s in starts[1:]] + [len(t) - 1]
             files += render_motion(
-                scene.model, qpos, [0, *ends], labels, out_dir / method, None, GIF_FRAME_SECONDS
+                scene.model,
+                qpos,
+                [0, *ends],
+                labels,
+                out_dir / method,
+                frame_seconds=GIF_FRAME_SECONDS,
+                stills=rows[keys],
             )
             continue
-        ends = np.cumsum([p.rows for p in plans]) - 1
-        files += render_motion(
-            scene.model,
-            door_playback(scene, task, plans),
-            [0, *ends.tolist()],
-            labels,
-            out_dir / method,
-        )
+        files += render_motion(scene.model, rows, keys, labels, out_dir / method)
     return files
 
 

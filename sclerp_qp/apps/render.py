@@ -144,6 +144,7 @@ def render_motion(
     folder: str | Path,
     camera: Camera | None = None,
     frame_seconds: float | None = None,
+    stills: NDArray | None = None,
 ) -> list[Path]:
     """Write key frames ``folder/frame_<k>_<label>.png`` and ``folder/motion.gif``.
 
@@ -158,12 +159,15 @@ def render_motion(
             (at most :data:`GIF_FRAMES` of them). Else ``qpos`` are samples of a timed motion
             every ``frame_seconds`` (a multiple of 0.01 s), all shown, so the GIF plays at the
             motion's real speed.
+        stills: The key frames' rows (default ``qpos[keys]``), e.g. the path's exact rows where
+            ``qpos`` are timed samples.
 
     Raises:
         RenderUnavailable: If no OpenGL context can be made.
     """
     folder = Path(folder)
-    stills = render_frames(model, qpos[list(keys)], camera)
+    key_rows = qpos[list(keys)] if stills is None else stills
+    stills = render_frames(model, key_rows, camera)
     files = [
         save_png(image, folder / f"frame_{k}_{label}.png")
         for k, (label, image) in enumerate(zip(labels, stills, strict=True))
