@@ -74,7 +74,8 @@ def time_parameterize(
         acceleration_scale: Fraction of the acceleration limits to use, in (0, 1].
         path_tolerance: Largest distance (rad or m, joint space) of the motion from the polyline
             of the rows.
-        intervals: toppra grid intervals per stop-to-stop part.
+        intervals: toppra grid intervals along the whole path (besides the piece boundaries),
+            shared among its stop-to-stop parts by length.
 
     Returns:
         The :class:`Trajectory`; its ``warning`` says when rows lie outside the joint limits.
@@ -165,7 +166,9 @@ def time_parameterize(
     )
 
 
-def bang_bang_time(rows: ArrayLike, velocity_limits: ArrayLike, acceleration_limits: ArrayLike):
+def bang_bang_time(
+    rows: ArrayLike, velocity_limits: ArrayLike, acceleration_limits: ArrayLike
+) -> float:
     """The rest-to-rest bang-bang time of the slowest joint over its total travel (s).
 
     Joint j travels ``D = Σ |Δq_j|``; at best it accelerates at ``a`` to ``v`` and brakes:

@@ -289,3 +289,14 @@ def test_sample_refuses_a_bad_step(arm_plan):
             traj.sample(dt)
     t, *_ = traj.sample(0.3)
     assert t[-1] == pytest.approx(traj.duration) and np.all(np.diff(t) > 0)
+
+
+def test_a_toppra_failure_is_a_timing_error(monkeypatch):
+    import toppra.algorithm
+
+    monkeypatch.setattr(
+        toppra.algorithm.TOPPRA, "compute_parameterization", lambda *a, **k: (None, None, None)
+    )
+    rows = np.linspace(np.zeros(4), [0.5, 0.5, 0.1, 0.5], 5)
+    with pytest.raises(sq.TimingError, match="toppra found no parameterisation"):
+        sq.time_parameterize(sq.robots.scara(), rows)
