@@ -324,7 +324,7 @@ def write_timed(
                     duration=part.duration,
                     t_start=part.start,
                     timed_csv=relative,
-                    timing_warning=part.trajectory.warning,
+                    timing_warning=part.warning,
                 )
             )
         name = f"{title}: {method}" if title else method

@@ -13,18 +13,20 @@ from numpy.typing import NDArray
 from ..errors import InvalidInputError
 from ..planning.result import PlanResult
 from ..timing import Trajectory, time_parameterize
+from ..timing.parameterize import limit_warning
 
 
 class TimedMove(NamedTuple):
     """One move on a timed trajectory: the part of ``trajectory`` from ``start`` to ``end`` (s).
 
     Moves timed one by one each have their own trajectory (``start = 0``); moves timed through
-    share one.
+    share one. ``warning`` is the move's own (its rows outside the joint limits), else "".
     """
 
     trajectory: Trajectory
     start: float
     end: float
+    warning: str = ""
 
     @property
     def duration(self) -> float:
@@ -62,13 +64,16 @@ def time_moves(
         moves = []
         for p in plans:
             traj = time_parameterize(robot, p, **scales)
-            moves.append(TimedMove(traj, 0.0, traj.duration))
+            moves.append(TimedMove(traj, 0.0, traj.duration, traj.warning))
         return tuple(moves)
     traj = time_parameterize(robot, list(plans), **scales)
     ends = np.cumsum([0] + [p.rows - 1 for p in plans])
     times = traj.t[ends]
     times[-1] = traj.duration
-    return tuple(TimedMove(traj, float(a), float(b)) for a, b in pairwise(times))
+    return tuple(
+        TimedMove(traj, float(a), float(b), limit_warning(robot, p.q))
+        for (a, b), p in zip(pairwise(times), plans, strict=True)
+    )
 
 
 def _clock(timed: Sequence[TimedMove]) -> tuple[NDArray, NDArray, float]:

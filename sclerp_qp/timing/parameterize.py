@@ -96,7 +96,7 @@ def time_parameterize(
     rows = joint_rows(robot, path)
     vlim = np.asarray(robot.velocity_limits, dtype=float) * vs
     alim = np.asarray(robot.acceleration_limits, dtype=float) * acs
-    warning = _limit_warning(robot, rows)
+    warning = limit_warning(robot, rows)
     bound = bang_bang_time(rows, vlim, alim)
 
     # Distinct consecutive rows; every row keeps the index of its distinct row.
@@ -246,7 +246,9 @@ def _scale(value: float, name: str) -> float:
     return x
 
 
-def _limit_warning(robot, rows: NDArray) -> str:
+def limit_warning(robot, rows: NDArray) -> str:
+    """Empty when every row is inside the joint limits, else which joints leave them, how far,
+    and at which row (the worst)."""
     over = np.maximum(robot.lower - rows, 0.0) + np.maximum(rows - robot.upper, 0.0)
     if not over.any():
         return ""

@@ -183,3 +183,13 @@ def test_moves_timed_through_share_one_clock(arm):
     assert t[-1] == pytest.approx(apart[0].duration + apart[1].duration)
     np.testing.assert_allclose(q[np.argmin(np.abs(t - starts[1]))], q1, atol=1e-3)  # at rest
     assert set(move.tolist()) == {0, 1}
+
+
+def test_a_move_timed_through_warns_only_for_its_own_rows(arm):
+    q1 = np.full(7, 0.3)
+    q2 = np.array([0.3, 0.3, 0.3, -0.4, 0.3, 0.3, 0.3])  # e1 below its limit of -0.05
+    plans = [joint_line(arm, np.zeros(7), q1), joint_line(arm, q1, q2)]
+    first, second = time_moves(arm, plans, through=True)
+    assert first.warning == ""
+    assert "e1 reaches -0.4 at row 11" in second.warning
+    assert "e1" in first.trajectory.warning  # the whole trajectory says so too
