@@ -258,7 +258,7 @@ def _methods(choice: str) -> tuple[str, ...]:
 
 
 def _door(args: argparse.Namespace) -> int:
-    from .door import SEED_DOOR_ANGLE, default_scene, door_playback, hinge_task, run_door, seed_task
+    from .door import SEED_DOOR_ANGLE, default_scene, door_qpos, hinge_task, run_door, seed_task
 
     if args.door_angle is not None and args.task != "hinge":
         raise InvalidInputError("--door-angle applies to --task hinge (the seed's angle is fixed)")
@@ -293,7 +293,12 @@ def _door(args: argparse.Namespace) -> int:
         method = "qp" if "qp" in report.results else next(iter(report.results))
         scene = default_scene()
         try:
-            view(scene.model, door_playback(scene, task, report.results[method]))
+            from .render import GIF_FRAME_SECONDS
+            from .timed import timeline
+
+            t, q, _, _, move, _ = timeline(report.timed[method], GIF_FRAME_SECONDS)
+            frames = door_qpos(scene, [task.move_names[k] for k in move], q)
+            view(scene.model, frames, seconds=float(t[-1]))
         except RenderUnavailable as exc:
             _note(f"--view: {exc}")
     return 0
@@ -381,7 +386,10 @@ def _plan(args: argparse.Namespace) -> int:
         from .render import RenderUnavailable, view
 
         try:
-            view(robot.model, next(iter(qpos.values())))
+            from .render import GIF_FRAME_SECONDS
+
+            t, q, *_ = timeline(next(iter(timed.values())), GIF_FRAME_SECONDS)
+            view(robot.model, _robot_qpos(robot, [q]), seconds=float(t[-1]))
         except RenderUnavailable as exc:
             _note(f"--view: {exc}")
     return 0

@@ -182,7 +182,8 @@ def render_motion(
 
 
 def view(model: mujoco.MjModel, qpos: NDArray, seconds: float = 6.0) -> None:
-    """Play the rows ``qpos`` (N, model.nq) in MuJoCo's interactive viewer, looping.
+    """Play the rows ``qpos`` (N, model.nq) in MuJoCo's interactive viewer, looping, each pass
+    lasting ``seconds`` (the CLI passes timed samples and their duration: real speed).
 
     Raises:
         RenderUnavailable: If there is no display to open a window on.

@@ -408,3 +408,17 @@ def test_plan_with_an_obstacle_keeps_clear(tmp_path, capsys):
     )
     assert clearance.minimum.distance >= 0.01 - 1e-4
     np.testing.assert_allclose(arm.fk(rows[-1])[:3, 3], T[:3, 3], atol=2e-4)
+
+
+def test_view_plays_the_timed_motion_at_its_real_speed(tmp_path, monkeypatch, capsys):
+    from sclerp_qp.apps import render
+
+    played = []
+    monkeypatch.setattr(render, "view", lambda model, qpos, seconds: played.append((qpos, seconds)))
+    out = tmp_path / "plan"
+    argv = [*PLAN, "--goal", "0.45,0.35,0.2,0,1,0,0", "--method", "qp", "--view", "--out", str(out)]
+    assert cli.main(argv) == 0
+    ((qpos, seconds),) = played
+    summary = json.loads((out / "summary.json").read_text())
+    assert seconds == pytest.approx(summary["timing"]["methods"]["qp"]["duration_s"])
+    assert len(qpos) == pytest.approx(seconds / render.GIF_FRAME_SECONDS + 1, abs=1.0)
