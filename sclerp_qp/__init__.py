@@ -11,10 +11,12 @@ from .errors import (
     InvalidConfigurationError,
     InvalidInputError,
     InvalidObstacleError,
+    InvalidPathError,
     InvalidQuaternionError,
     InvalidRobotError,
     InvalidTransformError,
     SclerpQPError,
+    TimingError,
     UnknownChoiceError,
 )
 from .geometry import dualquat
@@ -36,6 +38,7 @@ from .robot import bundled as robots
 from .robot import dh
 from .robot.obstacles import Box, Capsule, Sphere
 from .robot.robot import Robot
+from .timing import Trajectory, bang_bang_time, time_parameterize
 
 __all__ = [
     "METHODS",
@@ -44,6 +47,7 @@ __all__ = [
     "InvalidConfigurationError",
     "InvalidInputError",
     "InvalidObstacleError",
+    "InvalidPathError",
     "InvalidQuaternionError",
     "InvalidRobotError",
     "InvalidTransformError",
@@ -61,8 +65,11 @@ __all__ = [
     "Sphere",
     "Status",
     "StepSchedule",
+    "TimingError",
+    "Trajectory",
     "UnknownChoiceError",
     "__version__",
+    "bang_bang_time",
     "dh",
     "dualquat",
     "get_schedule",
@@ -71,4 +78,5 @@ __all__ = [
     "robots",
     "sclerp",
     "screw_distance",
+    "time_parameterize",
 ]

@@ -24,6 +24,10 @@ GIF_WIDTH, GIF_HEIGHT = 480, 360
 GIF_FRAMES = 60
 """Frames of an animated GIF (the rows are subsampled to this many)."""
 GIF_SECONDS = 4.0
+"""Length of a GIF of an untimed path (its rows shown evenly over this time)."""
+GIF_FRAME_SECONDS = 0.04
+"""Frame step of a GIF of a timed trajectory (25 fps), which then plays at the motion's real
+speed: a multiple of the GIF format's 10 ms unit."""
 
 
 class RenderUnavailable(SclerpQPError):
@@ -139,6 +143,8 @@ def render_motion(
     labels: Sequence[str],
     folder: str | Path,
     camera: Camera | None = None,
+    frame_seconds: float | None = None,
+    stills: NDArray | None = None,
 ) -> list[Path]:
     """Write key frames ``folder/frame_<k>_<label>.png`` and ``folder/motion.gif``.
 
@@ -149,23 +155,35 @@ def render_motion(
         labels: One label per key frame (used in the file names).
         folder: Output folder.
         camera: The camera (default: :class:`Camera`).
+        frame_seconds: None: ``qpos`` are path rows, shown evenly over :data:`GIF_SECONDS`
+            (at most :data:`GIF_FRAMES` of them). Else ``qpos`` are samples of a timed motion
+            every ``frame_seconds`` (a multiple of 0.01 s), all shown, so the GIF plays at the
+            motion's real speed.
+        stills: The key frames' rows (default ``qpos[keys]``), e.g. the path's exact rows where
+            ``qpos`` are timed samples.
 
     Raises:
         RenderUnavailable: If no OpenGL context can be made.
     """
     folder = Path(folder)
-    stills = render_frames(model, qpos[list(keys)], camera)
+    key_rows = qpos[list(keys)] if stills is None else stills
+    stills = render_frames(model, key_rows, camera)
     files = [
         save_png(image, folder / f"frame_{k}_{label}.png")
         for k, (label, image) in enumerate(zip(labels, stills, strict=True))
     ]
-    frames = render_frames(model, qpos[subsample(len(qpos))], camera, GIF_WIDTH, GIF_HEIGHT, False)
-    files.append(save_gif(frames, folder / "motion.gif", GIF_SECONDS))
+    if frame_seconds is None:
+        rows, seconds = qpos[subsample(len(qpos))], GIF_SECONDS
+    else:
+        rows, seconds = qpos, frame_seconds * len(qpos)
+    frames = render_frames(model, rows, camera, GIF_WIDTH, GIF_HEIGHT, False)
+    files.append(save_gif(frames, folder / "motion.gif", seconds))
     return files
 
 
 def view(model: mujoco.MjModel, qpos: NDArray, seconds: float = 6.0) -> None:
-    """Play the rows ``qpos`` (N, model.nq) in MuJoCo's interactive viewer, looping.
+    """Play the rows ``qpos`` (N, model.nq) in MuJoCo's interactive viewer, looping, each pass
+    lasting ``seconds`` (the CLI passes timed samples and their duration: real speed).
 
     Raises:
         RenderUnavailable: If there is no display to open a window on.
