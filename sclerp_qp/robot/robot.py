@@ -18,6 +18,7 @@ import textwrap
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -70,6 +71,39 @@ _MJ_TYPES = {
 }
 
 
+class ModelSource(NamedTuple):
+    """The model text a Robot was parsed from: what a pickled Robot is rebuilt from.
+
+    Attributes:
+        text: The MJCF (or URDF) text, verbatim.
+        path: The file it was read from, or None. Where that file still holds ``text`` it is
+            parsed from there, so that includes and meshes beside it resolve.
+    """
+
+    text: str
+    path: str | None = None
+
+    def parse(self) -> mujoco.MjSpec:
+        """A fresh spec parsed from the source.
+
+        Raises:
+            InvalidRobotError: If MuJoCo cannot parse it (e.g. the file is not on this machine
+                and the text includes other files).
+        """
+        if self.path is not None and _reads(self.path) == self.text:
+            try:
+                return mujoco.MjSpec.from_file(self.path)
+            except ValueError as exc:
+                raise InvalidRobotError(f"MuJoCo cannot parse {self.path!r}: {exc}") from exc
+        try:
+            return mujoco.MjSpec.from_string(self.text)
+        except ValueError as exc:
+            moved = "" if self.path is None else f" ({self.path!r} is not here as it was)"
+            raise InvalidRobotError(
+                f"MuJoCo cannot parse the pickled model text{moved}: {exc}"
+            ) from exc
+
+
 class Robot:
     """A serial chain of revolute and prismatic joints moving an end-effector site.
 
@@ -77,7 +111,11 @@ class Robot:
     door hinge; those stay at ``model.qpos0``). Joint vectors ``q`` have the robot's ``n``
     entries in the order of ``names``.
 
-    One :class:`mujoco.MjData` is shared by every call, so a Robot is not thread-safe.
+    One :class:`mujoco.MjData` is shared by every call, so a Robot is not thread-safe. Copies for
+    other threads or processes come from :mod:`pickle` (or :func:`copy.deepcopy`): a Robot
+    pickles as the model text it was parsed from, its end-effector site and its joints, and is
+    rebuilt from them with the same changes (see :meth:`__reduce__`), so the copy's model, spec
+    and forward kinematics equal the original's bit for bit.
 
     Attributes:
         model: The MuJoCo model.
@@ -99,6 +137,7 @@ class Robot:
         ee_site: str,
         joints: Sequence[str] | None = None,
         xml: str | None = None,
+        source: ModelSource | None = None,
     ) -> None:
         """Build a Robot from a spec that it may modify. Use the ``from_*`` constructors.
 
@@ -110,6 +149,8 @@ class Robot:
                 and ``ee_site``, from the base to the tip.
             xml: The MJCF text ``spec`` was parsed from, returned by :meth:`to_mjcf` as long as
                 the spec is not changed here.
+            source: What ``spec`` was parsed from, unchanged, for pickling (None: MuJoCo's
+                XML of the spec is pickled instead).
         """
         if spec.site(ee_site) is None:
             body = spec.body(ee_site)
@@ -146,6 +187,8 @@ class Robot:
 
         self._spec = spec
         self._xml = xml
+        self._source = source
+        self._joints = None if joints is None else tuple(joints)
         self.model = model
         self.data = mujoco.MjData(model)
         self.ee_site = ee_site
@@ -256,7 +299,7 @@ class Robot:
         xml = _screw_chain_mjcf(
             model_name, names, types, omegas, anchors, M, lo, hi, speeds, link_radius
         )
-        return cls(mujoco.MjSpec.from_string(xml), EE_SITE, xml=xml)
+        return cls(mujoco.MjSpec.from_string(xml), EE_SITE, xml=xml, source=ModelSource(xml))
 
     @classmethod
     def from_mjcf(
@@ -287,7 +330,7 @@ class Robot:
                 spec = mujoco.MjSpec.from_string(text)
             except ValueError as exc:
                 raise InvalidRobotError(f"MuJoCo cannot parse the MJCF text: {exc}") from exc
-            return cls(spec, ee_site, joints, xml=text)
+            return cls(spec, ee_site, joints, xml=text, source=ModelSource(text))
         path = Path(path_or_xml)
         if not path.is_file():
             raise InvalidRobotError(f"model file {str(path)!r} does not exist")
@@ -295,7 +338,9 @@ class Robot:
             spec = mujoco.MjSpec.from_file(str(path))
         except ValueError as exc:
             raise InvalidRobotError(f"MuJoCo cannot parse {str(path)!r}: {exc}") from exc
-        return cls(spec, ee_site, joints)
+        text = _reads(str(path))
+        source = None if text is None else ModelSource(text, str(path.resolve()))
+        return cls(spec, ee_site, joints, source=source)
 
     @classmethod
     def from_spec(
@@ -304,7 +349,9 @@ class Robot:
         """Build an arm from a MuJoCo spec, e.g. ``robot.spec`` with obstacle geoms added.
 
         ``spec`` is copied; the Robot never changes the caller's spec. Arguments and errors as in
-        :meth:`from_mjcf`.
+        :meth:`from_mjcf`. Such a Robot has no model text of its own: it pickles as MuJoCo's XML
+        of the spec, which rounds numbers to six significant digits, so a copy's kinematics agree
+        with the original's to about 1e-6 only (build from MJCF text for exact copies).
         """
         return cls(spec.copy(), ee_site, joints)
 
@@ -332,6 +379,17 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot(n={self.n}, names={self.names}, ee_site={self.ee_site!r})"
+
+    def __reduce__(self) -> tuple:
+        """Pickle as ``(model source, ee_site, joints, verbatim MJCF?)``, not as MuJoCo objects.
+
+        The copy is built from the same text with the same ``ee_site`` and ``joints`` arguments,
+        so the constructor makes the same changes (a site at a body, ranges of unlimited hinges)
+        and compiles the same model. A Robot from :meth:`from_spec` pickles MuJoCo's XML of its
+        spec instead (six significant digits).
+        """
+        source = self._source or ModelSource(self._spec.to_xml())
+        return (_unpickle, (source, self.ee_site, self._joints, self._xml is not None))
 
     # -- configurations -------------------------------------------------------------------------
 
@@ -396,6 +454,21 @@ class Robot:
 
 
 # -- helpers ------------------------------------------------------------------------------------
+
+
+def _unpickle(
+    source: ModelSource, ee_site: str, joints: tuple[str, ...] | None, verbatim: bool
+) -> Robot:
+    """The Robot that :meth:`Robot.__reduce__` describes."""
+    return Robot(source.parse(), ee_site, joints, source.text if verbatim else None, source)
+
+
+def _reads(path: str) -> str | None:
+    """The text of the file at ``path``, or None if it cannot be read as text."""
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return None
 
 
 def _frozen(a: NDArray) -> NDArray:
