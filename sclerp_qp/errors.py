@@ -42,6 +42,10 @@ class InvalidObstacleError(InvalidInputError):
     """An obstacle primitive has a non-positive size or a non-finite parameter."""
 
 
+class MissingDependencyError(SclerpQPError, ImportError):
+    """An optional dependency a feature needs is not installed (the message names the extra)."""
+
+
 class UnknownChoiceError(InvalidInputError):
     """A name (method, solver, robot, schedule, site) is not one of the valid choices."""
 

@@ -22,6 +22,9 @@ class Status(str, Enum):
             ends at the closest pose found.
         MAX_ITERATIONS: The iteration budget ran out before the goal was reached.
         BLOCKED: Obstacles block every path the planner tried (see ``PlanResult.message``).
+        ERROR: Planning raised an exception (:func:`~sclerp_qp.planning.batch.plan_many` keeps
+            a batch going this way); ``message`` names it, ``q`` holds the start row alone (no
+            rows when the start itself is unusable) and the figures are NaN.
     """
 
     REACHED = "reached"
@@ -30,6 +33,7 @@ class Status(str, Enum):
     UNREACHABLE = "unreachable"
     MAX_ITERATIONS = "max_iterations"
     BLOCKED = "blocked"
+    ERROR = "error"
 
     def __str__(self) -> str:
         return self.value
