@@ -14,6 +14,7 @@ from .errors import (
     InvalidQuaternionError,
     InvalidRobotError,
     InvalidTransformError,
+    MissingDependencyError,
     SclerpQPError,
     UnknownChoiceError,
 )
@@ -29,6 +30,8 @@ from .geometry.screw import (
     screw_distance,
 )
 from .ik.collision import ObstacleAvoidance
+from .planning.backends import BACKENDS
+from .planning.batch import plan_many
 from .planning.planner import METHODS, PlanOptions, plan, plan_sequence
 from .planning.result import LimitViolation, PlanResult, Status
 from .robot import bundled as robots
@@ -37,6 +40,7 @@ from .robot.obstacles import Box, Capsule, Sphere
 from .robot.robot import Robot
 
 __all__ = [
+    "BACKENDS",
     "METHODS",
     "Box",
     "Capsule",
@@ -48,6 +52,7 @@ __all__ = [
     "InvalidTransformError",
     "KinlibSchedule",
     "LimitViolation",
+    "MissingDependencyError",
     "ObstacleAvoidance",
     "PlanOptions",
     "PlanResult",
@@ -65,6 +70,7 @@ __all__ = [
     "dualquat",
     "get_schedule",
     "plan",
+    "plan_many",
     "plan_sequence",
     "robots",
     "sclerp",

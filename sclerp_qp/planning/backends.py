@@ -1,0 +1,300 @@
+"""Where a batch runs: in this process, on the standard library's process pool, or on Ray.
+
+:func:`map_jobs` applies ``work(context, job)`` to every job and returns the outcomes in the order
+of the jobs. ``context`` (the robot, the options) travels to each worker once: as the pool's
+initializer argument, or as one Ray object (``ray.put``) that each Ray actor reads once. ``work``
+must be a module-level function (pickled by reference) and should turn a failing job into an
+outcome itself; what still goes wrong around it (a worker process that dies, a lost Ray actor)
+becomes ``failed(context, job, exception)``, computed here, so that a batch always completes.
+
+Ctrl-C stops the batch: the pool's workers ignore SIGINT and are terminated, Ray's tasks are
+cancelled and its actors killed, and ``KeyboardInterrupt`` reaches the caller.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import pickle
+import signal
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from typing import Any, TypeVar
+
+from ..errors import InvalidInputError, MissingDependencyError, UnknownChoiceError
+
+BACKENDS = ("serial", "process", "ray")
+"""Where a batch can run."""
+
+RAY_EXTRA = "pip install 'sclerp_qp[ray]'"
+"""How to install the optional Ray backend."""
+
+RAY_TASKS_PER_ACTOR = 2
+"""Jobs queued on each Ray actor at a time, so that an actor never waits for the driver."""
+
+Context = TypeVar("Context")
+Job = TypeVar("Job")
+Outcome = TypeVar("Outcome")
+Work = Callable[[Any, Any], Any]
+"""``work(context, job) -> outcome``: a module-level function."""
+Failed = Callable[[Any, Any, BaseException], Any]
+"""``failed(context, job, exception) -> outcome`` for a job whose worker was lost."""
+Progress = Callable[[int, int], None]
+"""``progress(done, total)``, called after every finished job."""
+
+
+def check_backend(backend: str, workers: int | None, address: str | None = None) -> None:
+    """Raise for an unknown backend, ``workers < 1``, or an ``address`` without Ray.
+
+    Raises:
+        UnknownChoiceError: ``backend`` is not one of :data:`BACKENDS`.
+        InvalidInputError: ``workers`` is not a positive integer, or ``address`` is given for a
+            backend other than ``"ray"``.
+    """
+    if backend not in BACKENDS:
+        raise UnknownChoiceError("backend", backend, BACKENDS)
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)):
+        raise InvalidInputError(f"workers must be a positive integer or None, got {workers!r}")
+    if workers is not None and workers < 1:
+        raise InvalidInputError(f"workers must be >= 1, got {workers}")
+    if address is not None and backend != "ray":
+        raise InvalidInputError(
+            f"address joins a Ray cluster; it needs backend='ray', not {backend!r}"
+        )
+
+
+def cpu_count() -> int:
+    """The CPUs this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def map_jobs(
+    work: Work,
+    context: Context,
+    jobs: Sequence[Job],
+    failed: Failed,
+    backend: str = "process",
+    workers: int | None = None,
+    progress: Progress | None = None,
+    address: str | None = None,
+) -> list[Outcome]:
+    """``[work(context, job) for job in jobs]``, on ``backend``.
+
+    Args:
+        work: ``work(context, job) -> outcome``, a module-level function.
+        context: What every job needs (e.g. the robot and the options); must pickle for the
+            ``process`` and ``ray`` backends.
+        jobs: The jobs; each must pickle for the ``process`` and ``ray`` backends.
+        failed: The outcome of a job whose worker died (or any error outside ``work``).
+        backend: ``"serial"``, ``"process"`` or ``"ray"``.
+        workers: Worker processes or Ray actors; None means one per CPU (``process``: of this
+            machine; ``ray``: of the cluster). Never more than there are jobs.
+        progress: Called with ``(done, total)`` after every finished job.
+        address: The Ray cluster to join (``ray.init(address=...)``) when Ray is not yet
+            initialised; None starts a local Ray (``num_cpus=workers``) in that case.
+
+    Returns:
+        One outcome per job, in the order of ``jobs``.
+
+    Raises:
+        UnknownChoiceError, InvalidInputError: Bad ``backend``, ``workers`` or ``address``, or a
+            context that does not pickle.
+        MissingDependencyError: ``backend="ray"`` without Ray installed.
+    """
+    check_backend(backend, workers, address)
+    if not jobs:
+        return []
+    if backend == "serial":
+        return _serial(work, context, jobs, failed, progress)
+    payload = _pickled(context, backend)
+    if backend == "process":
+        return _process(work, payload, context, jobs, failed, workers, progress)
+    return _ray(work, payload, context, jobs, failed, workers, progress, address)
+
+
+def _pickled(context: object, backend: str) -> bytes:
+    try:
+        return pickle.dumps(context)
+    except (pickle.PicklingError, TypeError, AttributeError) as exc:
+        raise InvalidInputError(
+            f"backend {backend!r} sends the robot and the options to other processes, "
+            f"but they do not pickle: {exc}"
+        ) from exc
+
+
+class _Tally:
+    """Counts finished jobs and reports them."""
+
+    def __init__(self, total: int, progress: Progress | None) -> None:
+        self.total, self.done, self._progress = total, 0, progress
+
+    def tick(self) -> None:
+        self.done += 1
+        if self._progress is not None:
+            self._progress(self.done, self.total)
+
+
+def _serial(
+    work: Work, context: object, jobs: Sequence, failed: Failed, progress: Progress | None
+) -> list:
+    tally, out = _Tally(len(jobs), progress), []
+    for job in jobs:
+        try:
+            out.append(work(context, job))
+        except Exception as exc:
+            out.append(failed(context, job, exc))
+        tally.tick()
+    return out
+
+
+# --- the standard library's process pool ------------------------------------------------------
+
+_worker_context: dict[str, object] = {}
+
+
+def _init_worker(payload: bytes) -> None:
+    """Pool initializer: leave Ctrl-C to the parent, unpickle the context once."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _worker_context["context"] = pickle.loads(payload)
+
+
+def _run_in_worker(work: Work, index: int, job: object) -> tuple[int, object]:
+    return index, work(_worker_context["context"], job)
+
+
+def _mp_context() -> multiprocessing.context.BaseContext:
+    """``forkserver`` where there is one (no fork of a threaded parent), else ``spawn``."""
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+
+
+def _process(
+    work: Work,
+    payload: bytes,
+    context: object,
+    jobs: Sequence,
+    failed: Failed,
+    workers: int | None,
+    progress: Progress | None,
+) -> list:
+    count = min(workers or cpu_count(), len(jobs))
+    out: list = [None] * len(jobs)
+    tally = _Tally(len(jobs), progress)
+    pool = ProcessPoolExecutor(count, _mp_context(), _init_worker, (payload,))
+    try:
+        futures: dict[Future, int] = {
+            pool.submit(_run_in_worker, work, i, job): i for i, job in enumerate(jobs)
+        }
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                i = futures[future]
+                try:
+                    out[i] = future.result()[1]
+                except Exception as exc:  # the worker died (BrokenProcessPool) or a pickle error
+                    out[i] = failed(context, jobs[i], exc)
+                tally.tick()
+    except BaseException:
+        _terminate(pool)
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+    return out
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    """Cancel what has not started and end the workers at once (Ctrl-C)."""
+    pool.shutdown(wait=False, cancel_futures=True)
+    # Python 3.14 has pool.terminate_workers(); before, the processes are only reachable here.
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        if process.is_alive():
+            process.terminate()
+
+
+# --- Ray ----------------------------------------------------------------------------------------
+
+
+def import_ray() -> Any:
+    """The ``ray`` module.
+
+    Raises:
+        MissingDependencyError: If Ray is not installed (names the extra to install).
+    """
+    try:
+        import ray
+    except ImportError as exc:
+        raise MissingDependencyError(
+            f"backend 'ray' needs Ray, which is not installed: {RAY_EXTRA}"
+        ) from exc
+    return ray
+
+
+class _RayWorker:
+    """One Ray actor: holds the unpickled context and runs jobs on it."""
+
+    def __init__(self, payload: bytes) -> None:
+        self._context = pickle.loads(payload)
+
+    def run(self, work: Work, index: int, job: object) -> tuple[int, object]:
+        return index, work(self._context, job)
+
+
+def _ray(
+    work: Work,
+    payload: bytes,
+    context: object,
+    jobs: Sequence,
+    failed: Failed,
+    workers: int | None,
+    progress: Progress | None,
+    address: str | None,
+) -> list:
+    ray = import_ray()
+    if not ray.is_initialized():
+        ray.init(address=address, num_cpus=None if address else workers, include_dashboard=False)
+    count = min(workers or int(ray.cluster_resources().get("CPU", 1)), len(jobs))
+    shared = ray.put(payload)
+    actor_class = ray.remote(num_cpus=1)(_RayWorker)
+    actors = [actor_class.remote(shared) for _ in range(count)]
+    out: list = [None] * len(jobs)
+    tally = _Tally(len(jobs), progress)
+    queue = iter(range(len(jobs)))
+    pending: dict[Any, tuple[int, Any]] = {}
+
+    def submit(actor: Any) -> None:
+        i = next(queue, None)
+        if i is not None:
+            pending[actor.run.remote(work, i, jobs[i])] = (i, actor)
+
+    try:
+        for _ in range(RAY_TASKS_PER_ACTOR):
+            for actor in actors:
+                submit(actor)
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                i, actor = pending.pop(ref)
+                try:
+                    out[i] = ray.get(ref)[1]
+                    submit(actor)
+                except Exception as exc:  # the actor died: its jobs fail, the others go on
+                    out[i] = failed(context, jobs[i], exc)
+                    actors = [a for a in actors if a is not actor]
+                    if actors:
+                        submit(actors[i % len(actors)])
+                tally.tick()
+        for i in queue:  # no actor left
+            out[i] = failed(context, jobs[i], RuntimeError("no Ray actor is left to run the job"))
+            tally.tick()
+    except BaseException:
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        raise
+    finally:
+        for actor in actors:
+            ray.kill(actor)
+    return out
