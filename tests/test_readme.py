@@ -22,3 +22,15 @@ def test_api_in_ten_lines_runs():
     assert len(segs) == 2 and all(s.success for s in segs)
     assert (segs[1].q[0] == segs[0].q[-1]).all()
     assert abs(robot.fk(res.q[-1])[:3, 3] - scope["T_goal"][:3, 3]).max() <= 1e-4
+
+
+def test_planning_many_paths_runs_and_equals_planning_one_by_one():
+    code = _block("## Planning many paths").replace('backend="process"', 'backend="serial"')
+    scope: dict = {"__name__": "__main__"}
+    exec(compile(code, "README.md", "exec"), scope)
+    import sclerp_qp as sq
+
+    robot, jobs, results = scope["robot"], scope["jobs"], scope["results"]
+    assert len(results) == len(jobs) == 9 and len(results[-1]) == 2
+    for (q, T), res in zip(jobs[:-1], results[:-1], strict=True):
+        assert (res.q == sq.plan(robot, q, T).q).all()

@@ -368,7 +368,22 @@ def _bench_screw(args: argparse.Namespace) -> int:
 def _bench_plan(args: argparse.Namespace) -> int:
     from .bench import plan
 
-    plan.run(out_dir=args.out, cases=args.cases, quick=args.quick)
+    backend = args.backend or ("serial" if args.workers == 1 else "process")
+    plan.run(
+        out_dir=args.out,
+        cases=args.cases,
+        quick=args.quick,
+        workers=args.workers,
+        backend=backend,
+        address=args.address,
+    )
+    return 0
+
+
+def _bench_batch(args: argparse.Namespace) -> int:
+    from .bench import batch
+
+    batch.run(out_dir=args.out, cases=args.cases, quick=args.quick)
     return 0
 
 
@@ -401,6 +416,36 @@ def _add_output_options(p: argparse.ArgumentParser, default: str) -> None:
     )
     p.add_argument(
         "--force", action="store_true", help="write into a non-empty folder of other files"
+    )
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _add_batch_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=1,
+        metavar="N",
+        help="cases planned at once (default: 1, in this process)",
+    )
+    p.add_argument(
+        "--backend",
+        choices=("process", "ray"),
+        help="where the workers run: the standard library's process pool, or Ray (the extra "
+        "sclerp_qp[ray]; a local Ray unless --address joins a cluster); default: process when "
+        "--workers > 1",
+    )
+    p.add_argument(
+        "--address", metavar="ADDR", help="the Ray cluster to join, e.g. auto (--backend ray)"
     )
 
 
@@ -494,7 +539,15 @@ def build_parser() -> argparse.ArgumentParser:
     b_plan.add_argument("--out", default="results", help="output folder (default: results)")
     b_plan.add_argument("--cases", type=int, default=100, help="cases per arm and set")
     b_plan.add_argument("--quick", action="store_true", help="a few cases, for a smoke test")
+    _add_batch_options(b_plan)
     b_plan.set_defaults(func=_bench_plan)
+    b_batch = bench_sub.add_parser(
+        "batch", help="plans per second of plan_many on each backend with 1 and 2 workers"
+    )
+    b_batch.add_argument("--out", default="results", help="output folder (default: results)")
+    b_batch.add_argument("--cases", type=int, default=96, help="jobs per run (default: 96)")
+    b_batch.add_argument("--quick", action="store_true", help="a few jobs, for a smoke test")
+    b_batch.set_defaults(func=_bench_batch)
     b_obst = bench_sub.add_parser(
         "obstacles", help="random local moves with a ball in the way: pinv, qp, qp avoiding"
     )

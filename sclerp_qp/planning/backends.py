@@ -30,7 +30,11 @@ RAY_EXTRA = "pip install 'sclerp_qp[ray]'"
 """How to install the optional Ray backend."""
 
 RAY_TASKS_PER_ACTOR = 2
-"""Jobs queued on each Ray actor at a time, so that an actor never waits for the driver."""
+"""Calls queued on each Ray actor at a time, so that an actor never waits for the driver."""
+
+RAY_MAX_CHUNK = 16
+"""The most jobs one Ray call carries: chunks cut the driver's cost per job (about 1 ms a call
+here) for short jobs, while a quarter of an actor's share keeps the load balanced."""
 
 Context = TypeVar("Context")
 Job = TypeVar("Job")
@@ -234,13 +238,18 @@ def import_ray() -> Any:
 
 
 class _RayWorker:
-    """One Ray actor: holds the unpickled context and runs jobs on it."""
+    """One Ray actor: holds the unpickled context and runs chunks of jobs on it."""
 
     def __init__(self, payload: bytes) -> None:
         self._context = pickle.loads(payload)
 
-    def run(self, work: Work, index: int, job: object) -> tuple[int, object]:
-        return index, work(self._context, job)
+    def run(self, work: Work, chunk: Sequence[object]) -> list[object]:
+        return [work(self._context, job) for job in chunk]
+
+
+def ray_chunk(jobs: int, actors: int) -> int:
+    """Jobs per Ray call: a quarter of each actor's share, 1 to :data:`RAY_MAX_CHUNK`."""
+    return max(1, min(RAY_MAX_CHUNK, jobs // (4 * actors)))
 
 
 def _ray(
@@ -255,20 +264,22 @@ def _ray(
 ) -> list:
     ray = import_ray()
     if not ray.is_initialized():
-        ray.init(address=address, num_cpus=None if address else workers, include_dashboard=False)
+        local = address is None and "RAY_ADDRESS" not in os.environ
+        ray.init(address=address, num_cpus=workers if local else None, include_dashboard=False)
     count = min(workers or int(ray.cluster_resources().get("CPU", 1)), len(jobs))
     shared = ray.put(payload)
     actor_class = ray.remote(num_cpus=1)(_RayWorker)
     actors = [actor_class.remote(shared) for _ in range(count)]
+    size = ray_chunk(len(jobs), count)
+    chunks = iter([range(i, min(i + size, len(jobs))) for i in range(0, len(jobs), size)])
     out: list = [None] * len(jobs)
     tally = _Tally(len(jobs), progress)
-    queue = iter(range(len(jobs)))
-    pending: dict[Any, tuple[int, Any]] = {}
+    pending: dict[Any, tuple[range, Any]] = {}
 
     def submit(actor: Any) -> None:
-        i = next(queue, None)
-        if i is not None:
-            pending[actor.run.remote(work, i, jobs[i])] = (i, actor)
+        chunk = next(chunks, None)
+        if chunk is not None:
+            pending[actor.run.remote(work, [jobs[i] for i in chunk])] = (chunk, actor)
 
     try:
         for _ in range(RAY_TASKS_PER_ACTOR):
@@ -277,19 +288,24 @@ def _ray(
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
             for ref in ready:
-                i, actor = pending.pop(ref)
+                chunk, actor = pending.pop(ref)
                 try:
-                    out[i] = ray.get(ref)[1]
+                    for i, outcome in zip(chunk, ray.get(ref), strict=True):
+                        out[i] = outcome
+                        tally.tick()
                     submit(actor)
                 except Exception as exc:  # the actor died: its jobs fail, the others go on
-                    out[i] = failed(context, jobs[i], exc)
+                    for i in chunk:
+                        out[i] = failed(context, jobs[i], exc)
+                        tally.tick()
                     actors = [a for a in actors if a is not actor]
                     if actors:
-                        submit(actors[i % len(actors)])
+                        submit(actors[chunk.start % len(actors)])
+        lost = RuntimeError("no Ray actor is left to run the job")
+        for chunk in chunks:
+            for i in chunk:
+                out[i] = failed(context, jobs[i], lost)
                 tally.tick()
-        for i in queue:  # no actor left
-            out[i] = failed(context, jobs[i], RuntimeError("no Ray actor is left to run the job"))
-            tally.tick()
     except BaseException:
         for ref in pending:
             ray.cancel(ref, force=True)

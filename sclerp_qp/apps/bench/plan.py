@@ -16,7 +16,9 @@ no joint moves more than 0.1 (rad or m) between rows. The deviation is a case's 
 of a row from the screw path, over every case of a column (successful or not).
 
 All columns of one case run back to back in one process, so that the time ratios compare the same
-cases under the same load.
+cases under the same load. With ``workers > 1`` the cases run in parallel
+(:func:`~sclerp_qp.planning.backends.map_jobs` on a process pool or Ray); every figure but the
+times is the same as in a serial run.
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import InvalidInputError
+from ...planning.backends import check_backend, map_jobs
 from ...planning.evaluate import PathMetrics, evaluate_path
 from ...planning.planner import plan
 from ...robot import bundled as robots
@@ -312,13 +315,24 @@ class Failure:
     result: CaseResult
 
 
-def run(out_dir: str | Path = "results", cases: int = 100, quick: bool = False) -> str:
+def run(
+    out_dir: str | Path = "results",
+    cases: int = 100,
+    quick: bool = False,
+    workers: int = 1,
+    backend: str = "serial",
+    address: str | None = None,
+) -> str:
     """Run the benchmark, print its table, write ``benchmark.md`` and ``benchmark.json``.
 
     Args:
         out_dir: The folder to write into (created if missing).
         cases: Cases per arm and set.
         quick: At most :data:`QUICK_CASES` cases per arm and set, for a smoke test.
+        workers: Cases planned at once (worker processes or Ray actors).
+        backend: ``"serial"``, ``"process"`` or ``"ray"`` (see
+            :func:`~sclerp_qp.planning.backends.map_jobs`).
+        address: The Ray cluster to join (``backend="ray"``).
 
     Returns:
         The markdown table.
@@ -326,40 +340,45 @@ def run(out_dir: str | Path = "results", cases: int = 100, quick: bool = False) 
     count = min(cases, QUICK_CASES) if quick else cases
     if count < 1:
         raise InvalidInputError(f"cases must be >= 1, got {cases}")
+    check_backend(backend, workers, address)
     osqp_count = min(count, OSQP_CASES)
     command = f"sclerp-qp bench plan --out {out_dir} --cases {cases}" + (" --quick" * quick)
+    if backend != "serial" or workers != 1:
+        command += f" --workers {workers} --backend {backend}"
     t0 = time.perf_counter()
+    arms = {arm: robots.get(arm) for arm in robots.BUNDLED}
+    jobs = [
+        _Job(case, osqp=case.index < osqp_count)
+        for arm, robot in arms.items()
+        for case_set in SETS
+        for case in make_cases(robot, arm, case_set, count)
+    ]
+
+    def progress(done: int, total: int) -> None:
+        if done % 10 == 0 or done == total:
+            _progress(f"{done}/{total} cases", t0)
+
+    outcomes = map_jobs(_run_case, arms, jobs, _lost_case, backend, workers, progress, address)
     summaries: list[ColumnSummary] = []
     failures: list[Failure] = []
-    with warnings.catch_warnings():
-        # qpsolvers converts mink's dense matrices for OSQP and says so at every solve.
-        warnings.filterwarnings("ignore", module=r"qpsolvers")
-        warnings.filterwarnings("ignore", message=r".*OSQP.*")
-        for arm in robots.BUNDLED:
-            robot = robots.get(arm)
-            for case_set in SETS:
-                results: dict[str, list[CaseResult]] = {c: [] for c in COLUMNS}
-                for case in make_cases(robot, arm, case_set, count):
-                    for column in COLUMNS:
-                        if column == "qp (osqp)" and case.index >= osqp_count:
-                            continue
-                        rows, claimed, status, seconds = RUNNERS[column](
-                            robot, case.q_start, case.T_goal
-                        )
-                        result = score(robot, case, rows, claimed, status, seconds)
-                        results[column].append(result)
-                        if not result.success:
-                            failures.append(Failure(arm, case_set, case.index, column, result))
-                    done = case.index + 1
-                    if done % 10 == 0 or done == count:
-                        _progress(f"{arm} {case_set}: {done}/{count} cases", t0)
-                baseline = [r.seconds for r in results[BASELINE]]
-                summaries += [summarize(arm, case_set, c, results[c], baseline) for c in COLUMNS]
-                if osqp_count < count:
-                    daqp = results["qp (daqp)"][:osqp_count]
-                    summaries.append(summarize(arm, case_set, SAME_CASES, daqp, baseline))
+    for arm in arms:
+        for case_set in SETS:
+            results: dict[str, list[CaseResult]] = {c: [] for c in COLUMNS}
+            for job, outcome in zip(jobs, outcomes, strict=True):
+                if (job.case.arm, job.case.set) != (arm, case_set):
+                    continue
+                for column, result in outcome.items():
+                    results[column].append(result)
+                    if not result.success:
+                        failures.append(Failure(arm, case_set, job.case.index, column, result))
+            baseline = [r.seconds for r in results[BASELINE]]
+            summaries += [summarize(arm, case_set, c, results[c], baseline) for c in COLUMNS]
+            if osqp_count < count:
+                daqp = results["qp (daqp)"][:osqp_count]
+                summaries.append(summarize(arm, case_set, SAME_CASES, daqp, baseline))
+    seconds = time.perf_counter() - t0
     table = markdown_table(summaries)
-    header = _header(command, count, osqp_count, time.perf_counter() - t0)
+    header = _header(command, count, osqp_count, seconds, backend, workers)
     notes = _excursions(summaries)
     text = "\n".join([*header, "", table, "", notes, "", *target_lines(summaries), ""])
     out = Path(out_dir)
@@ -370,9 +389,11 @@ def run(out_dir: str | Path = "results", cases: int = 100, quick: bool = False) 
         "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "machine": _machine(),
         "git": _git_version(),
+        "backend": backend,
+        "workers": workers,
         "cases_per_arm_and_set": count,
         "osqp_cases_per_arm_and_set": osqp_count,
-        "seconds": round(time.perf_counter() - t0, 1),
+        "seconds": round(seconds, 1),
         "criteria": {
             "position_tolerance_m": POSITION_TOLERANCE,
             "orientation_tolerance_rad": ORIENTATION_TOLERANCE,
@@ -393,6 +414,51 @@ def run(out_dir: str | Path = "results", cases: int = 100, quick: bool = False) 
     (out / "benchmark.json").write_text(text_json + "\n")
     print(text)
     return table
+
+
+class _Job(NamedTuple):
+    """One case to run, and whether qp (osqp) runs on it."""
+
+    case: Case
+    osqp: bool
+
+
+def _run_case(arms: dict[str, Robot], job: _Job) -> dict[str, CaseResult]:
+    """Every column on one case, back to back (in a worker with ``workers > 1``)."""
+    robot = arms[job.case.arm]
+    out = {}
+    with warnings.catch_warnings():
+        # qpsolvers converts mink's dense matrices for OSQP and says so at every solve.
+        warnings.filterwarnings("ignore", module=r"qpsolvers")
+        warnings.filterwarnings("ignore", message=r".*OSQP.*")
+        for column in COLUMNS:
+            if column == "qp (osqp)" and not job.osqp:
+                continue
+            rows, claimed, status, seconds = RUNNERS[column](
+                robot, job.case.q_start, job.case.T_goal
+            )
+            out[column] = score(robot, job.case, rows, claimed, status, seconds)
+    return out
+
+
+def _lost_case(arms: dict[str, Robot], job: _Job, exc: BaseException) -> dict[str, CaseResult]:
+    """A case whose run raised (or whose worker died): a failure in every column it had."""
+    nan = float("nan")
+    lost = CaseResult(
+        success=False,
+        claimed=None,
+        status=f"error: {type(exc).__name__}: {exc}",
+        outside_limits=False,
+        final_position_error=nan,
+        final_orientation_error=nan,
+        max_limit_violation=nan,
+        max_joint_step=nan,
+        deviation_position=nan,
+        deviation_orientation=nan,
+        seconds=nan,
+        rows=0,
+    )
+    return {c: lost for c in COLUMNS if job.osqp or c != "qp (osqp)"}
 
 
 _FAILURES = "<one line per failed case>"
@@ -505,7 +571,9 @@ def target_lines(summaries: Sequence[ColumnSummary]) -> list[str]:
     return ["## Targets (qp columns)", "", *table.splitlines()]
 
 
-def _header(command: str, count: int, osqp_count: int, seconds: float) -> list[str]:
+def _header(
+    command: str, count: int, osqp_count: int, seconds: float, backend: str, workers: int
+) -> list[str]:
     m = _machine()
     versions = ", ".join(f"{k} {v}" for k, v in m["versions"].items())
     osqp = (
@@ -517,7 +585,7 @@ def _header(command: str, count: int, osqp_count: int, seconds: float) -> list[s
         "# Planner benchmark",
         "",
         f"`{command}` — {datetime.now(timezone.utc):%Y-%m-%d}, {m['cpu']}, {versions}; "
-        f"{seconds / 60.0:.1f} min.",
+        f"{seconds / 60.0:.1f} min wall time, backend {backend}, {workers} worker(s).",
         "",
         f"{count} cases per arm and set{osqp}. `global`: q_start and another configuration "
         "uniform inside the limits (5% margins), goal = FK of the other; `local`: goal = FK of "
