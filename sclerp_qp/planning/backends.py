@@ -7,8 +7,8 @@ must be a module-level function (pickled by reference) and should turn a failing
 outcome itself; what still goes wrong around it (a worker process that dies, a lost Ray actor)
 becomes ``failed(context, job, exception)``, computed here, so that a batch always completes.
 
-Ctrl-C stops the batch: the pool's workers ignore SIGINT and are terminated, Ray's tasks are
-cancelled and its actors killed, and ``KeyboardInterrupt`` reaches the caller.
+Ctrl-C stops the batch: the pool's workers ignore SIGINT and are terminated, the Ray actors are
+killed (a local Ray itself keeps running), and ``KeyboardInterrupt`` reaches the caller.
 """
 
 from __future__ import annotations
@@ -306,11 +306,7 @@ def _ray(
             for i in chunk:
                 out[i] = failed(context, jobs[i], lost)
                 tally.tick()
-    except BaseException:
-        for ref in pending:
-            ray.cancel(ref, force=True)
-        raise
-    finally:
+    finally:  # also on Ctrl-C: killing an actor stops the job it runs
         for actor in actors:
             ray.kill(actor)
     return out
