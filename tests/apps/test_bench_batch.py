@@ -6,6 +6,7 @@ import json
 
 import pytest
 
+from sclerp_qp import robots
 from sclerp_qp.apps.bench import batch as bench_batch
 from sclerp_qp.apps.bench import plan as bench_plan
 from sclerp_qp.apps.cli import main
@@ -20,7 +21,9 @@ def _figures(record: dict) -> tuple[list, list]:
     return summary, failures
 
 
-def test_bench_plan_on_two_workers_writes_the_figures_of_one(tmp_path) -> None:
+def test_bench_plan_on_two_workers_writes_the_figures_of_one(tmp_path, monkeypatch) -> None:
+    arms = {name: robots.BUNDLED[name] for name in ("baxter", "scara")}  # two arms: CI time
+    monkeypatch.setattr(robots, "BUNDLED", arms)
     one, two = tmp_path / "one", tmp_path / "two"
     assert main(["bench", "plan", "--out", str(one), "--cases", "1", "--quick"]) == 0
     argv = ["bench", "plan", "--out", str(two), "--cases", "1", "--quick", "--workers", "2"]
@@ -31,7 +34,7 @@ def test_bench_plan_on_two_workers_writes_the_figures_of_one(tmp_path) -> None:
     assert (parallel["backend"], parallel["workers"]) == ("process", 2)
     assert parallel["command"].endswith("--workers 2 --backend process")
     assert _figures(serial) == _figures(parallel)
-    assert len(serial["summary"]) == 4 * len(bench_plan.SETS) * len(bench_plan.COLUMNS)
+    assert len(serial["summary"]) == len(arms) * len(bench_plan.SETS) * len(bench_plan.COLUMNS)
     assert "backend process, 2 worker(s)" in (two / "benchmark.md").read_text()
 
 
