@@ -5,7 +5,9 @@ of the jobs. ``context`` (the robot, the options) travels to each worker once: a
 initializer argument, or as one Ray object (``ray.put``) that each Ray actor reads once. ``work``
 must be a module-level function (pickled by reference) and should turn a failing job into an
 outcome itself; what still goes wrong around it (a worker process that dies, a lost Ray actor)
-becomes ``failed(context, job, exception)``, computed here, so that a batch always completes.
+becomes ``failed(context, job, exception)``, computed here, so that a batch always completes. On
+the process pool that is the dead worker's job alone (the jobs beside it are retried); on Ray, the
+jobs of the lost actor's call.
 
 Ctrl-C stops the batch: the pool's workers ignore SIGINT and are terminated, the Ray actors are
 killed (a local Ray itself keeps running), and ``KeyboardInterrupt`` reaches the caller.
@@ -18,7 +20,8 @@ import os
 import pickle
 import signal
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any, TypeVar
 
 from ..errors import InvalidInputError, MissingDependencyError, UnknownChoiceError
@@ -156,17 +159,26 @@ def _serial(
 
 # --- the standard library's process pool ------------------------------------------------------
 
-_worker_context: dict[str, object] = {}
+_worker_context: dict[str, Any] = {}
 
 
-def _init_worker(payload: bytes) -> None:
-    """Pool initializer: leave Ctrl-C to the parent, unpickle the context once."""
+def _init_worker(payload: bytes, running: Any, slots: Any) -> None:
+    """Pool initializer: leave Ctrl-C to the parent, unpickle the context once, take a slot in
+    ``running`` (where the worker posts the job it runs, so that a crash names its suspects)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _worker_context["context"] = pickle.loads(payload)
+    with slots.get_lock():
+        slot = slots.value
+        slots.value += 1
+    _worker_context.update(context=pickle.loads(payload), running=running, slot=slot)
 
 
 def _run_in_worker(work: Work, index: int, job: object) -> tuple[int, object]:
-    return index, work(_worker_context["context"], job)
+    running, slot = _worker_context["running"], _worker_context["slot"]
+    running[slot] = index
+    try:
+        return index, work(_worker_context["context"], job)
+    finally:
+        running[slot] = -1
 
 
 def _mp_context() -> multiprocessing.context.BaseContext:
@@ -184,30 +196,82 @@ def _process(
     workers: int | None,
     progress: Progress | None,
 ) -> list:
+    """The jobs on a process pool; a pool that breaks (a worker died) is replaced.
+
+    The jobs that were running when a worker died are the suspects: each is retried alone in a
+    pool of one, and fails only if it breaks that one too. The jobs that had not started go to a
+    fresh pool. A pool that breaks with no job running (its workers cannot start) fails the rest.
+    """
     count = min(workers or cpu_count(), len(jobs))
     out: list = [None] * len(jobs)
     tally = _Tally(len(jobs), progress)
-    pool = ProcessPoolExecutor(count, _mp_context(), _init_worker, (payload,))
-    try:
-        futures: dict[Future, int] = {
-            pool.submit(_run_in_worker, work, i, job): i for i, job in enumerate(jobs)
-        }
-        pending = set(futures)
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for future in done:
-                i = futures[future]
-                try:
-                    out[i] = future.result()[1]
-                except Exception as exc:  # the worker died (BrokenProcessPool) or a pickle error
-                    out[i] = failed(context, jobs[i], exc)
+    queue, alone = list(range(len(jobs))), []
+    while queue or alone:
+        isolated = not queue
+        batch = [alone.pop(0)] if isolated else queue
+        run = _PoolRun(work, payload, context, jobs, failed, out, tally)
+        unfinished, suspects, broken = run.map(batch, 1 if isolated else min(count, len(batch)))
+        queue = []
+        if broken is None:
+            continue
+        if isolated or not suspects:
+            for i in unfinished:
+                out[i] = failed(context, jobs[i], broken)
                 tally.tick()
-    except BaseException:
-        _terminate(pool)
-        raise
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        else:
+            alone += suspects
+            queue = [i for i in unfinished if i not in suspects]
     return out
+
+
+class _PoolRun:
+    """One process pool over some of the jobs; what finished is written into ``out``."""
+
+    def __init__(
+        self,
+        work: Work,
+        payload: bytes,
+        context: object,
+        jobs: Sequence,
+        failed: Failed,
+        out: list,
+        tally: _Tally,
+    ) -> None:
+        self.work, self.payload, self.context, self.jobs = work, payload, context, jobs
+        self.failed, self.out, self.tally = failed, out, tally
+
+    def map(self, batch: Sequence[int], size: int) -> tuple[list[int], list[int], Exception | None]:
+        """Run ``batch``; return the jobs left unfinished, the suspects and the pool's error."""
+        mp = _mp_context()
+        running = mp.Array("q", [-1] * size, lock=False)
+        slots = mp.Value("i", 0)
+        pool = ProcessPoolExecutor(size, mp, _init_worker, (self.payload, running, slots))
+        unfinished: list[int] = []
+        broken: Exception | None = None
+        try:
+            futures = {pool.submit(_run_in_worker, self.work, i, self.jobs[i]): i for i in batch}
+            pending = set(futures)
+            while pending:
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    i = futures[future]
+                    try:
+                        self.out[i] = future.result()[1]
+                    except BrokenProcessPool as exc:
+                        broken = exc
+                        unfinished.append(i)
+                        continue
+                    except Exception as exc:  # raised outside ``work``'s own handling
+                        self.out[i] = self.failed(self.context, self.jobs[i], exc)
+                    self.tally.tick()
+        except BaseException:
+            _terminate(pool)
+            raise
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+        left = set(unfinished)
+        suspects = [i for i in running if i in left]
+        return sorted(unfinished), suspects, broken
 
 
 def _terminate(pool: ProcessPoolExecutor) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import time
 
 import numpy as np
 import pytest
@@ -135,8 +136,9 @@ def test_a_failing_goal_list_gives_an_error_result_per_goal() -> None:
 
 
 def _dies(context: object, job: int) -> int:
-    if job == 1:
+    if job == 3:
         os._exit(3)  # a worker that crashes (a segfault would look the same to the pool)
+    time.sleep(0.05)
     return job
 
 
@@ -144,9 +146,29 @@ def _lost(context: object, job: int, exc: BaseException) -> str:
     return f"lost: {type(exc).__name__}"
 
 
-def test_a_dead_worker_fails_its_job_not_the_batch() -> None:
-    out = backends.map_jobs(_dies, None, [0, 1], _lost, backend="process", workers=1)
-    assert out[1] == "lost: BrokenProcessPool" and out[0] in (0, "lost: BrokenProcessPool")
+def test_a_dead_worker_fails_its_job_alone_not_the_batch() -> None:
+    calls: list[tuple[int, int]] = []
+    out = backends.map_jobs(
+        _dies, None, list(range(8)), _lost, "process", 2, lambda *a: calls.append(a)
+    )
+    assert out == [0, 1, 2, "lost: BrokenProcessPool", 4, 5, 6, 7]
+    assert calls == [(k, 8) for k in range(1, 9)]
+
+
+def _refuse_to_load() -> None:
+    raise RuntimeError("this context cannot be unpickled")
+
+
+class _Unloadable:
+    """Pickles, but raises when unpickled: the pool's workers cannot start."""
+
+    def __reduce__(self) -> tuple:
+        return (_refuse_to_load, ())
+
+
+def test_workers_that_cannot_start_fail_every_job_and_return() -> None:
+    out = backends.map_jobs(_dies, _Unloadable(), [0, 1, 2], _lost, "process", 2)
+    assert out == ["lost: BrokenProcessPool"] * 3
 
 
 @pytest.mark.parametrize(
