@@ -153,6 +153,7 @@ def run(out_dir: str | Path = "results", cases: int = 96, quick: bool = False) -
             "",
             table,
             "",
+            *_reading(runs),
             "## Serialisation (measured)",
             "",
             transfer_table(transfers),
@@ -296,7 +297,7 @@ def throughput_table(runs: Sequence[Run]) -> str:
             f"{r.throughput:.1f}",
             f"{r.throughput / serial.throughput:.2f}x",
             "—" if r.steady is None else f"{r.steady:.1f}",
-            "—" if r.concurrency is None else f"{r.concurrency:.2f}",
+            "—" if _at_once(r, serial) is None else f"{_at_once(r, serial):.2f}",
             f"{r.planning / r.jobs * 1e3:.1f}",
             f"{r.startup:.2f}",
             f"{r.per_job * 1e3:.2f}",
@@ -305,6 +306,32 @@ def throughput_table(runs: Sequence[Run]) -> str:
         for r in runs
     ]
     return _table.markdown_table(RUN_COLUMNS, rows, text_columns=1)
+
+
+def _reading(runs: Sequence[Run]) -> list[str]:
+    """How to read the table: plans at once, and how much longer each plan took."""
+    serial = next(r for r in runs if r.backend == "serial")
+    lines = []
+    for r in runs:
+        at_once = _at_once(r, serial)
+        if r.workers < 2 or at_once is None or r.steady is None:
+            continue
+        slowdown = (r.planning / r.jobs) / (serial.planning / serial.jobs)
+        lines.append(
+            f"- {r.backend}, {r.workers} workers: {at_once:.2f} plans ran at once, each taking "
+            f"{slowdown:.2f}x its serial time (the other processes on the machine held the "
+            f"cores), hence {r.steady / serial.steady:.2f}x the serial plans per second once "
+            "running. On idle cores a plan keeps its serial time and the speed-up approaches "
+            "the plans at once."
+        )
+    return [*lines, ""] if lines else []
+
+
+def _at_once(run: Run, serial: Run) -> float | None:
+    """Plans running at once, relative to the serial run (1 there by definition)."""
+    if run.concurrency is None or not serial.concurrency:
+        return None
+    return run.concurrency / serial.concurrency
 
 
 def transfer_table(transfers: Sequence[Transfer]) -> str:
@@ -372,8 +399,10 @@ def _header(
         "started once, before). *start-up*: a batch of one no-op job per worker. *overhead / "
         f"job*: the time of {2 * noop} no-op jobs less that of {noop}, per job "
         f"(Ray: in calls of up to {RAY_MAX_CHUNK} jobs). *steady*: jobs / (wall - start-up). "
-        "*plans at once*: the plans' own wall times summed, over (wall - start-up); *ms / "
-        "plan*: their mean, which grows when other processes take the cores. "
+        "*plans at once*: the plans' own wall times (`PlanResult.seconds`) summed over (wall - "
+        "start-up), relative to the serial run's (whose time outside `seconds`, e.g. the "
+        "evaluation by FK, this discounts); *ms / plan*: their mean, which grows when other "
+        "processes take the cores. "
         "*identical*: rows, statuses and every figure but `seconds` equal the serial run's.",
         "",
         f"The machine was shared with other jobs while this ran (load average {load[0]:.1f} "
