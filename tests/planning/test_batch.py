@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from sclerp_qp.planning import backends
 from sclerp_qp.planning.batch import plan_many
 
 ARM = sq.robots.get("baxter")
+SCENES = Path(__file__).resolve().parents[2] / "scenes"
 
 
 def _mixed_jobs() -> list[tuple]:
@@ -111,6 +113,18 @@ def test_pinv_on_the_process_pool_equals_serial() -> None:
     for expected, got in zip(
         _one_by_one(jobs, "pinv"), plan_many(ARM, jobs, "pinv", workers=2), strict=True
     ):
+        _assert_same(expected, got)
+
+
+def test_obstacles_on_the_process_pool_equal_serial() -> None:
+    # The workers build their clearance models from the unpickled robot's spec.
+    scene = sq.Robot.from_mjcf(SCENES / "baxter_obstacle.xml", ee_site="ee")
+    options = {"obstacles": ("ball", sq.Sphere((0.5, 0.2, 0.6), 0.05)), "clearance": 0.01}
+    jobs = JOBS[9:12]
+    results = plan_many(scene, jobs, workers=2, **options)
+    for (q, T), got in zip(jobs, results, strict=True):
+        expected = sq.plan(scene, q, T, **options)
+        assert expected.min_clearance is not None
         _assert_same(expected, got)
 
 
