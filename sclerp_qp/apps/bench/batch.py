@@ -47,8 +47,12 @@ WORKERS = (1, 2)
 """The worker counts compared (the machine has two cores)."""
 
 NOOP_JOBS = 500
-"""Jobs that do nothing, to measure each backend's cost per job: the time of twice as many less the
-time of this many, divided by this many."""
+"""Jobs that do nothing, to measure each backend's cost per job: the slope of the wall time over
+batches of ``workers``, this many and twice as many no-op jobs (the fastest of :data:`REPEATS`
+runs each)."""
+
+REPEATS = 3
+"""Runs of each no-op batch; the fastest counts."""
 
 CLUSTER_CPUS = 64
 """The Ray cluster of the projection."""
@@ -126,7 +130,7 @@ def run(out_dir: str | Path = "results", cases: int = 96, quick: bool = False) -
         raise InvalidInputError(f"cases must be >= 2, got {cases}")
     count = QUICK_CASES if quick else cases
     command = "sclerp-qp bench batch " + ("--quick" if quick else f"--cases {cases}")
-    noop = 20 if quick else NOOP_JOBS
+    noop, repeats = (20, 1) if quick else (NOOP_JOBS, REPEATS)
     t0 = time.perf_counter()
     load = os.getloadavg()[0]
     robot = robots.get(ARM)
@@ -140,7 +144,7 @@ def run(out_dir: str | Path = "results", cases: int = 96, quick: bool = False) -
         for backend in backends:
             for workers in (1,) if backend == "serial" else WORKERS:
                 _note(f"{backend} with {workers} worker(s)", t0)
-                runs.append(_run(robot, jobs, reference, backend, workers, noop))
+                runs.append(_run(robot, jobs, reference, backend, workers, noop, repeats))
     finally:
         if ray is not None:
             ray.shutdown()
@@ -149,7 +153,7 @@ def run(out_dir: str | Path = "results", cases: int = 96, quick: bool = False) -
     table = throughput_table(runs)
     text = "\n".join(
         [
-            *_header(command, count, noop, seconds, ray_start, (load, os.getloadavg()[0])),
+            *_header(command, count, noop, repeats, seconds, ray_start, (load, os.getloadavg()[0])),
             "",
             table,
             "",
@@ -201,15 +205,23 @@ def _run(
     backend: str,
     workers: int,
     noop: int,
+    repeats: int,
 ) -> Run:
     t = time.perf_counter()
     results = plan_many(robot, jobs, workers=workers, backend=backend)
     seconds = time.perf_counter() - t
     identical = all(same_result(a, b) for a, b in zip(reference, results, strict=True))
-    startup = _noop_seconds(robot, workers, backend, workers)
-    # The slope between two batch sizes: the start-up and its jitter cancel.
-    twice = _noop_seconds(robot, 2 * noop, backend, workers)
-    per_job = max(twice - _noop_seconds(robot, noop, backend, workers), 0.0) / noop
+    sizes = np.array([workers, noop, 2 * noop], dtype=float)
+    # The fastest of a few runs per size; the slope over the sizes is the cost per job, which the
+    # start-up (and its jitter) does not enter. A slope lost in the noise falls back to the time
+    # per job of the largest batch less the start-up.
+    times = np.array(
+        [min(_noop_seconds(robot, int(k), backend, workers) for _ in range(repeats)) for k in sizes]
+    )
+    startup = float(times[0])
+    per_job = float(np.polyfit(sizes, times, 1)[0])
+    if per_job <= 0.0:
+        per_job = max(float(times[2] - startup), 0.0) / sizes[2]
     planning = sum(r.seconds for r in _flat(results))
     return Run(backend, workers, len(jobs), seconds, startup, per_job, identical, planning)
 
@@ -366,7 +378,8 @@ def _projection(runs: Sequence[Run], per_plan: Sequence[float], transfers: Seque
         f"- {CLUSTER_CPUS} actors at {mean * 1e3:.0f} ms a job plan ~{ideal:.0f} plans/s; the "
         f"driver hands out at least ~{1.0 / driver:.0f} jobs/s, so ~{capped:.0f} plans/s, "
         f"~{capped * mean:.0f}x one core: 10 000 such plans in ~{10_000 / capped:.0f} s plus "
-        "the start-up, if the nodes' cores are as fast as these.",
+        "the start-up, if the nodes' cores are as fast as these. The driver's cost is per "
+        f"call: calls of more than {RAY_MAX_CHUNK} jobs would raise its rate for shorter jobs.",
         f"- `bench plan` ({BENCH_PLAN_CASES} cases in ~{BENCH_PLAN_MINUTES} min on "
         f"{BENCH_PLAN_CORES} cores: ~{bench_case:.1f} s of one core a case for its four "
         f"columns) would take ~{BENCH_PLAN_CASES * bench_case / CLUSTER_CPUS:.0f} s on "
@@ -382,6 +395,7 @@ def _header(
     command: str,
     count: int,
     noop: int,
+    repeats: int,
     seconds: float,
     ray_start: float | None,
     load: tuple[float, float],
@@ -397,8 +411,9 @@ def _header(
         f"{count} jobs: the first `global` and `local` cases of `bench plan` on the {ARM} arm, "
         "qp (daqp). *wall*: the `plan_many` call, starting the workers included (a local Ray is "
         "started once, before). *start-up*: a batch of one no-op job per worker. *overhead / "
-        f"job*: the time of {2 * noop} no-op jobs less that of {noop}, per job "
-        f"(Ray: in calls of up to {RAY_MAX_CHUNK} jobs). *steady*: jobs / (wall - start-up). "
+        f"job*: the slope of the wall time over batches of that many, {noop} and {2 * noop} "
+        f"no-op jobs, fastest of {repeats} runs each (Ray: in calls of up to {RAY_MAX_CHUNK} "
+        "jobs). *steady*: jobs / (wall - start-up). "
         "*plans at once*: the plans' own wall times (`PlanResult.seconds`) summed over (wall - "
         "start-up), relative to the serial run's (whose time outside `seconds`, e.g. the "
         "evaluation by FK, this discounts); *ms / plan*: their mean, which grows when other "
