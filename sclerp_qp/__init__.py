@@ -15,6 +15,7 @@ from .errors import (
     InvalidQuaternionError,
     InvalidRobotError,
     InvalidTransformError,
+    MissingDependencyError,
     SclerpQPError,
     TimingError,
     UnknownChoiceError,
@@ -31,6 +32,8 @@ from .geometry.screw import (
     screw_distance,
 )
 from .ik.collision import ObstacleAvoidance
+from .planning.backends import BACKENDS
+from .planning.batch import plan_many
 from .planning.options import PlanOptions
 from .planning.planner import METHODS, plan, plan_sequence
 from .planning.result import LimitViolation, PlanResult, Repair, Status
@@ -41,6 +44,7 @@ from .robot.robot import Robot
 from .timing import Trajectory, bang_bang_time, time_parameterize
 
 __all__ = [
+    "BACKENDS",
     "METHODS",
     "Box",
     "Capsule",
@@ -53,6 +57,7 @@ __all__ = [
     "InvalidTransformError",
     "KinlibSchedule",
     "LimitViolation",
+    "MissingDependencyError",
     "ObstacleAvoidance",
     "PlanOptions",
     "PlanResult",
@@ -74,6 +79,7 @@ __all__ = [
     "dualquat",
     "get_schedule",
     "plan",
+    "plan_many",
     "plan_sequence",
     "robots",
     "sclerp",

@@ -37,3 +37,15 @@ def test_timing_block_runs():
     assert (np.abs(dq) <= 1.01 * robot.velocity_limits).all()
     assert (seq.velocity_limits == 0.5 * robot.velocity_limits).all()
     assert seq.duration > traj.duration
+
+
+def test_planning_many_paths_runs_and_equals_planning_one_by_one():
+    code = _block("## Planning many paths").replace('backend="process"', 'backend="serial"')
+    scope: dict = {"__name__": "__main__"}
+    exec(compile(code, "README.md", "exec"), scope)
+    import sclerp_qp as sq
+
+    robot, jobs, results = scope["robot"], scope["jobs"], scope["results"]
+    assert len(results) == len(jobs) == 9 and len(results[-1]) == 2
+    for (q, T), res in zip(jobs[:-1], results[:-1], strict=True):
+        assert (res.q == sq.plan(robot, q, T).q).all()
