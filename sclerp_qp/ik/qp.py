@@ -2,17 +2,14 @@
 
 from __future__ import annotations
 
-import warnings
-from dataclasses import dataclass
-from functools import cached_property
 from typing import Protocol
 
-import daqp
-import numpy as np
-import qpsolvers
 from numpy.typing import NDArray
 
-from ..errors import UnknownChoiceError
+from .solvers import check_solver, solve_box_qp
+from .weights import QpWeights
+
+__all__ = ["InequalityRows", "QpWeights", "check_solver", "qp_step"]
 
 
 class InequalityRows(Protocol):
@@ -22,29 +19,6 @@ class InequalityRows(Protocol):
     """
 
     def __call__(self, q: NDArray) -> tuple[NDArray, NDArray] | None: ...
-
-
-@dataclass(frozen=True)
-class QpWeights:
-    """Weights of the differential-IK QP.
-
-    Attributes:
-        position: Cost of a metre of end-effector position error.
-        orientation: Cost of a radian of orientation error.
-        damping: Levenberg-Marquardt damping on ``dq`` (keeps the QP strictly convex).
-        posture: Cost of ``dq`` differing from the posture reference ``q_ref - q``; small, so
-            that it acts in the task's null space.
-    """
-
-    position: float = 1.0
-    orientation: float = 0.5
-    damping: float = 1e-6
-    posture: float = 1e-3
-
-    @cached_property
-    def task(self) -> NDArray:
-        """The diagonal of the task weight ``W`` (6,): position, then orientation."""
-        return np.array([self.position] * 3 + [self.orientation] * 3)
 
 
 def qp_step(
@@ -66,10 +40,11 @@ def qp_step(
             + \tfrac{w_p}{2}\|dq - dq_{ref}\|^2
         \quad \text{s.t.} \quad lb \le dq \le ub,\; G dq \le h
 
-    This is mink's ``solve_ik`` with a ``FrameTask`` (world-frame error), ``DampingTask``,
-    ``PostureTask``, and the ``ConfigurationLimit`` and ``VelocityLimit`` merged into the box
-    ``[lb, ub]``, assembled without mink's per-call overhead. The solution is clipped to the box,
-    so a solver's tolerance (OSQP's ADMM) cannot carry a row outside the limits.
+    The error ``e`` is the world-frame ``[dp; log(R_t R^T)]`` of
+    :func:`~sclerp_qp.geometry.se3.pose_error`, *not* mink's ``FrameTask`` error (the body-frame
+    right-minus ``log(T^-1 T_target)``); :class:`~sclerp_qp.ik.row_qp.RowQP` is the row QP built
+    from mink's tasks and limits. The solution is clipped to the box, so a solver's tolerance
+    (OSQP's ADMM) cannot carry a row outside the limits.
 
     Args:
         J: Task Jacobian (6 x n), point Jacobian of the end effector.
@@ -94,47 +69,4 @@ def qp_step(
     H.flat[:: n + 1] += reg
     if dq_ref is not None:
         c -= weights.posture * dq_ref
-    if solver == "daqp":
-        x = _solve_daqp(H, c, lb, ub, G, h)
-    else:
-        with warnings.catch_warnings():  # qpsolvers' dense-to-sparse notes, osqp's deprecations
-            warnings.simplefilter("ignore")
-            x = qpsolvers.solve_qp(
-                H, c, G=G, h=h, lb=lb, ub=ub, solver=solver, **_SOLVER_OPTIONS.get(solver, {})
-            )
-    if x is None:
-        return None
-    return np.clip(x, lb, ub)
-
-
-_SOLVER_OPTIONS: dict[str, dict[str, object]] = {
-    # ADMM stops at 1e-3 by default, which makes each step 30% wrong. (Polishing would print a
-    # line to C stdout on every solve.)
-    "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polish": False, "max_iter": 20_000},
-}
-
-_NO_ROWS = [np.zeros((0, n)) for n in range(33)]
-
-
-def _solve_daqp(
-    H: NDArray, c: NDArray, lb: NDArray, ub: NDArray, G: NDArray | None, h: NDArray | None
-) -> NDArray | None:
-    """DAQP called directly: the box as simple bounds, ``G dq <= h`` as general rows."""
-    n = H.shape[0]
-    if G is None or len(G) == 0:
-        A = _NO_ROWS[n] if n < len(_NO_ROWS) else np.zeros((0, n))
-        bu, bl = ub, lb
-    else:
-        A = np.ascontiguousarray(G, dtype=float)
-        bu = np.concatenate([ub, h])
-        bl = np.concatenate([lb, np.full(len(h), -1e30)])
-    sense = np.zeros(len(bu), dtype=np.intc)
-    x, _, exitflag, _ = daqp.solve(H, c, A, bu, bl, sense)
-    return x if exitflag > 0 else None
-
-
-def check_solver(solver: str) -> str:
-    """Return ``solver`` if qpsolvers has it installed, else raise listing the installed ones."""
-    if solver not in qpsolvers.available_solvers:
-        raise UnknownChoiceError("QP solver", solver, qpsolvers.available_solvers)
-    return solver
+    return solve_box_qp(H, c, lb, ub, G, h, solver)

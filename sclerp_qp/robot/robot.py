@@ -19,6 +19,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
 
+import mink
 import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -162,6 +163,7 @@ class Robot:
         self._qpos_index = _as_index(self.qpos_adr)
         self._dof_index = _as_index(self.dof_adr)
         self._site_body = int(model.site_bodyid[site_id])
+        self._configuration: mink.Configuration | None = None
         self._origin = np.zeros(3)
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
@@ -345,6 +347,27 @@ class Robot:
             return as_vector(q, self.n, name)
         except InvalidInputError as exc:
             raise InvalidConfigurationError(str(exc)) from exc
+
+    def qpos(self, q: ArrayLike) -> NDArray[np.float64]:
+        """The model's full ``qpos`` (nq,): ``model.qpos0`` with the robot's joints at ``q``.
+
+        Joints that are not the robot's (a door hinge of the scene) stay at ``model.qpos0``.
+        """
+        qpos = self.model.qpos0.copy()
+        qpos[self.qpos_adr] = self.check_q(q)
+        return qpos
+
+    def configuration(self, q: ArrayLike | None = None) -> mink.Configuration:
+        """A ``mink.Configuration`` of :attr:`model` at :meth:`qpos` ``(q)`` (``q_home`` if None).
+
+        One Configuration is kept per Robot and updated on every call (like :attr:`data`), so
+        hold on to the values you need, not to the object, across calls. Use it to set a mink
+        task's target, e.g. ``posture.set_target(robot.configuration(q_ref).q)``.
+        """
+        if self._configuration is None:
+            self._configuration = mink.Configuration(self.model)
+        self._configuration.update(self.qpos(self.q_home if q is None else q))
+        return self._configuration
 
     def limit_violation(self, q: ArrayLike) -> NDArray[np.float64]:
         """Per joint, how far ``q`` lies outside ``[lower, upper]`` (0 inside; rad or m)."""

@@ -1,0 +1,98 @@
+r"""Obstacle and self-collision rows as a mink limit: obstacles are one more limit of a RowQP.
+
+:class:`CollisionLimit` wraps :class:`~sclerp_qp.ik.collision.ObstacleAvoidance`: at a
+configuration it returns the rows ``n^T (J_a - J_b) dq <= k (d - c - s)`` of every robot-obstacle
+and non-adjacent robot-robot pair closer than the margin (see :mod:`sclerp_qp.ik.collision`).
+
+Why not mink's ``CollisionAvoidanceLimit``: on a pair both see apart (``d`` greater than the
+kept distance), with ``gain``, ``minimum_distance_from_collisions = clearance + safety`` and
+``collision_detection_distance = margin`` set alike, mink's row is the same row
+(``tests/ik/test_row_qp.py`` compares them on the Baxter obstacle scene). Ours differs where it
+matters for a planner:
+
+- obstacles: ours compiles its own model with the primitive obstacles (``Sphere``, ``Box``,
+  ``Capsule``) added; mink's limit sees only the configuration's model, which would have to be
+  rebuilt (and the robot with it) for every obstacle set;
+- the 2 mm safety beyond the clearance (``SAFETY_MARGIN``) that a row's second-order error needs;
+- inside the kept distance mink's bound is 0 (the gap may not shrink), ours is ``k (d - c - s)
+  < 0`` (the gap must grow back), and an overlapping pair (``d < 0``) may not sink deeper;
+- self-collision pairs: ours skips links that touch at the home configuration (links meeting at
+  a joint), mink only same-weld and parent-child bodies, which on a capsule arm leaves rows that
+  are infeasible at every configuration;
+- mink returns a row per pair (``h = inf`` when far), ours only the near ones;
+- mink divides its bound by ``dt`` while its ``VelocityLimit`` multiplies by it; ours bounds the
+  displacement of one solve and ignores ``dt`` (a row is one time unit, ``dt = 1``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import mink
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import InvalidInputError
+from ..robot.obstacles import Obstacle
+from ..robot.robot import Robot
+from .collision import ObstacleAvoidance
+
+
+class CollisionLimit(mink.Limit):
+    """:class:`~sclerp_qp.ik.collision.ObstacleAvoidance` as a ``mink.Limit``.
+
+    Attributes:
+        robot: The robot whose joints the rows move.
+        avoidance: The clearance rows (its own model with the obstacles).
+    """
+
+    def __init__(self, robot: Robot, avoidance: ObstacleAvoidance) -> None:
+        """Wrap ``avoidance``, built for ``robot``.
+
+        Raises:
+            InvalidInputError: If ``avoidance`` is not an ObstacleAvoidance of ``robot``'s joints.
+        """
+        if not isinstance(avoidance, ObstacleAvoidance):
+            raise InvalidInputError(
+                f"avoidance must be an ObstacleAvoidance, got {type(avoidance).__name__}"
+            )
+        if not isinstance(robot, Robot) or len(avoidance._dof) != robot.n:
+            raise InvalidInputError("avoidance was not built for this robot")
+        self.robot = robot
+        self.avoidance = avoidance
+        self._columns = np.asarray(robot.dof_adr, dtype=np.intp)
+
+    @classmethod
+    def around(
+        cls, robot: Robot, obstacles: Sequence[Obstacle | str], **options: float | bool
+    ) -> CollisionLimit:
+        """Build the ObstacleAvoidance (``clearance``, ``gain``, ``margin``, ... as its options)."""
+        return cls(robot, ObstacleAvoidance(robot, obstacles, **options))  # type: ignore[arg-type]
+
+    def rows(self, q: NDArray) -> tuple[NDArray, NDArray] | None:
+        """The rows ``G dq <= h`` at the robot's ``q``, ``G`` on the robot's n dofs, or None."""
+        return self.avoidance(q)
+
+    def compute_qp_inequalities(
+        self, configuration: mink.Configuration, dt: float
+    ) -> mink.Constraint:
+        """The rows at the configuration's robot joints, ``G`` (m, nv) of its model.
+
+        Args:
+            configuration: A configuration of ``robot.model``.
+            dt: Ignored: the rows bound the displacement of one solve.
+        """
+        del dt
+        model = self.robot.model
+        if configuration.model.nq != model.nq or configuration.model.nv != model.nv:
+            raise InvalidInputError(
+                "the configuration is not of the robot's model "
+                f"(nq {configuration.model.nq} vs {model.nq})"
+            )
+        rows = self.rows(configuration.data.qpos[self.robot.qpos_adr])
+        if rows is None:
+            return mink.Constraint()
+        G_robot, h = rows
+        G = np.zeros((len(h), model.nv))
+        G[:, self._columns] = G_robot
+        return mink.Constraint(G=G, h=h)

@@ -1,0 +1,82 @@
+"""The QP backends of a row: DAQP called directly, any other qpsolvers backend through qpsolvers.
+
+Every row QP here is ``min ½ dq^T H dq + c^T dq`` subject to a box ``lo <= dq <= hi`` and optional
+general rows ``G dq <= h``.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import daqp
+import numpy as np
+import qpsolvers
+from numpy.typing import NDArray
+
+from ..errors import UnknownChoiceError
+
+SOLVER_OPTIONS: dict[str, dict[str, object]] = {
+    # ADMM stops at 1e-3 by default, which makes each step 30% wrong. (Polishing would print a
+    # line to C stdout on every solve.)
+    "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polish": False, "max_iter": 20_000},
+}
+"""Options passed to a qpsolvers backend, by name."""
+
+_NO_ROWS = [np.zeros((0, n)) for n in range(33)]
+_SENSE = [np.zeros(n, dtype=np.intc) for n in range(33)]
+_UNBOUNDED_BELOW = -1e30
+
+
+def check_solver(solver: str) -> str:
+    """Return ``solver`` if qpsolvers has it installed, else raise listing the installed ones."""
+    if solver not in qpsolvers.available_solvers:
+        raise UnknownChoiceError("QP solver", solver, qpsolvers.available_solvers)
+    return solver
+
+
+def solve_daqp(
+    H: NDArray, c: NDArray, lo: NDArray, hi: NDArray, G: NDArray | None, h: NDArray | None
+) -> NDArray | None:
+    """DAQP called directly: the box as simple bounds, ``G dq <= h`` as general rows.
+
+    The caller guarantees the shapes (H (n, n), c, lo, hi (n,), G (m, n), h (m,)): DAQP reads
+    raw buffers, and a wrong shape would crash the process rather than raise.
+    """
+    n = H.shape[0]
+    if G is None or len(G) == 0:
+        A = _NO_ROWS[n] if n < len(_NO_ROWS) else np.zeros((0, n))
+        bu, bl = hi, lo
+    else:
+        A = np.ascontiguousarray(G, dtype=float)
+        bu = np.concatenate([hi, h])
+        bl = np.concatenate([lo, np.full(len(h), _UNBOUNDED_BELOW)])
+    m = len(bu)
+    sense = _SENSE[m] if m < len(_SENSE) else np.zeros(m, dtype=np.intc)
+    x, _, exitflag, _ = daqp.solve(H, c, A, bu, bl, sense)
+    return x if exitflag > 0 else None
+
+
+def solve_box_qp(
+    H: NDArray,
+    c: NDArray,
+    lo: NDArray,
+    hi: NDArray,
+    G: NDArray | None = None,
+    h: NDArray | None = None,
+    solver: str = "daqp",
+) -> NDArray | None:
+    """Solve the row QP with ``solver``; the solution clipped to the box, or None if none found.
+
+    Clipping keeps a solver's tolerance (OSQP's ADMM) from carrying a row outside the limits.
+    """
+    if solver == "daqp":
+        x = solve_daqp(H, c, lo, hi, G, h)
+    else:
+        with warnings.catch_warnings():  # qpsolvers' dense-to-sparse notes, osqp's deprecations
+            warnings.simplefilter("ignore")
+            x = qpsolvers.solve_qp(
+                H, c, G=G, h=h, lb=lo, ub=hi, solver=solver, **SOLVER_OPTIONS.get(solver, {})
+            )
+    if x is None:
+        return None
+    return np.clip(x, lo, hi)
