@@ -4,21 +4,22 @@ r"""Obstacle and self-collision rows as a mink limit: obstacles are one more lim
 configuration it returns the rows ``n^T (J_a - J_b) dq <= k (d - c - s)`` of every robot-obstacle
 and non-adjacent robot-robot pair closer than the margin (see :mod:`sclerp_qp.ik.collision`).
 
-Why not mink's ``CollisionAvoidanceLimit``: on a pair both see apart (``d`` greater than the
-kept distance), with ``gain``, ``minimum_distance_from_collisions = clearance + safety`` and
-``collision_detection_distance = margin`` set alike, mink's row is the same row
-(``tests/ik/test_row_qp.py`` compares them on the Baxter obstacle scene). Ours differs where it
-matters for a planner:
+Why not mink's ``CollisionAvoidanceLimit``: on a pair both see apart (``d`` above the kept
+distance), with ``gain``, ``minimum_distance_from_collisions = clearance + safety`` and
+``collision_detection_distance = margin`` set alike, mink's row is the same row (on the Baxter
+obstacle scene, the 13 such rows of a path past the ball agree to 1e-16;
+``tests/ik/test_row_qp.py`` checks it). Ours differs where it matters to a planner:
 
-- obstacles: ours compiles its own model with the primitive obstacles (``Sphere``, ``Box``,
-  ``Capsule``) added; mink's limit sees only the configuration's model, which would have to be
-  rebuilt (and the robot with it) for every obstacle set;
+- obstacles: ours compiles its own model with the primitives (``Sphere``, ``Box``, ``Capsule``)
+  added; mink's limit sees only the configuration's model, which would have to be rebuilt (and
+  the robot with it) for every set of obstacles;
+- self-collision: robot geoms carry contype/conaffinity bits that exclude each other (MuJoCo's
+  contacts ignore them), and mink drops every pair failing that check, so on these arms its
+  limit has no self-collision pair at all (Baxter: 0); ours watches the non-adjacent links that
+  do not touch at the home configuration (Baxter: 12 pairs);
 - the 2 mm safety beyond the clearance (``SAFETY_MARGIN``) that a row's second-order error needs;
-- inside the kept distance mink's bound is 0 (the gap may not shrink), ours is ``k (d - c - s)
-  < 0`` (the gap must grow back), and an overlapping pair (``d < 0``) may not sink deeper;
-- self-collision pairs: ours skips links that touch at the home configuration (links meeting at
-  a joint), mink only same-weld and parent-child bodies, which on a capsule arm leaves rows that
-  are infeasible at every configuration;
+- inside the kept distance mink's bound is 0 (the gap may not shrink), ours ``k (d - c - s) <
+  0`` (the gap must grow back), and an overlapping pair (``d < 0``) may not sink deeper;
 - mink returns a row per pair (``h = inf`` when far), ours only the near ones;
 - mink divides its bound by ``dt`` while its ``VelocityLimit`` multiplies by it; ours bounds the
   displacement of one solve and ignores ``dt`` (a row is one time unit, ``dt = 1``).

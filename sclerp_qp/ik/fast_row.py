@@ -70,11 +70,7 @@ def frame_error_jacobian(
         jlog = _native.se3_jlog(_native.se3_inverse_multiply(target, frame))
         adjoint = _native.se3_rotation_adjoint_from_xmat(xmat)
     else:
-        T_t, T_b = SE3(wxyz_xyz=target), SE3(wxyz_xyz=frame)
-        error = T_t.minus(T_b)
-        jlog = (T_t.inverse() @ T_b).jlog()
-        R = SO3.from_matrix(np.asarray(xmat, dtype=float).reshape(3, 3))
-        adjoint = SE3.from_rotation(R.inverse()).adjoint()
+        error, jlog, adjoint = _python_ops(target, frame, xmat)
     return error, -(jlog @ (adjoint @ jac_world))
 
 
@@ -99,6 +95,8 @@ class FastRowObjective:
         self._jac = np.empty((6, model.nv))
         self._diag = slice(None, None, n + 1)
         self._all_dofs = n == model.nv and np.array_equal(self.dof, np.arange(n))
+        self._weights: QpWeights | None = None
+        self._w_column = self._w_negative = np.zeros(0)
 
     def objective(
         self, target: NDArray, weights: QpWeights, posture: NDArray | None
@@ -115,14 +113,31 @@ class FastRowObjective:
         mujoco.mj_jacSite(self.model, d, jac[:3], jac[3:], s)
         J = jac if self._all_dofs else jac[:, self.dof]
         xmat = d.site_xmat[s]
-        error, J = frame_error_jacobian(target, wxyz_xyz(xmat, d.site_xpos[s]), xmat, J)
-        w = weights.task
-        WJ = w[:, None] * J
+        frame = wxyz_xyz(xmat, d.site_xpos[s])
+        if _native is not None:
+            error = _native.se3_rminus(target, frame)
+            jlog = _native.se3_jlog(_native.se3_inverse_multiply(target, frame))
+            adjoint = _native.se3_rotation_adjoint_from_xmat(xmat)
+        else:
+            error, jlog, adjoint = _python_ops(target, frame, xmat)
+        if weights is not self._weights:
+            self._weights = weights
+            self._w_column = weights.task[:, None]
+            self._w_negative = -weights.task
+        # WJ = W (-jlog A J): the sign drops out of H and goes into c.
+        WJ = ((self._w_column * jlog) @ adjoint) @ J
         H = WJ.T @ WJ
-        c = (w * error) @ WJ
+        c = (self._w_negative * error) @ WJ
         if posture is None:
             H.flat[self._diag] += weights.damping
         else:
             H.flat[self._diag] += weights.damping + weights.posture
             c -= weights.posture * posture
         return H, c
+
+
+def _python_ops(target: NDArray, frame: NDArray, xmat: NDArray) -> tuple[NDArray, ...]:
+    """mink's Python ``SE3`` for the error, ``jlog(T_tb)`` and ``diag(R^T, R^T)``."""
+    T_t, T_b = SE3(wxyz_xyz=target), SE3(wxyz_xyz=frame)
+    R = SO3.from_matrix(np.asarray(xmat, dtype=float).reshape(3, 3))
+    return T_t.minus(T_b), (T_t.inverse() @ T_b).jlog(), SE3.from_rotation(R.inverse()).adjoint()

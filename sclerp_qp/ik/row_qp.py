@@ -44,9 +44,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import daqp
 import mink
 import mujoco
 import numpy as np
+from mink.tasks import BaseTask
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InvalidInputError
@@ -82,7 +84,7 @@ class RowQP:
         robot: Robot,
         weights: QpWeights | None = None,
         solver: str = "daqp",
-        tasks: Sequence[mink.BaseTask] = (),
+        tasks: Sequence[BaseTask] = (),
         limits: Sequence[mink.Limit] = (),
         *,
         fast: bool = True,
@@ -114,7 +116,7 @@ class RowQP:
         self.tasks = tuple(tasks)
         self.limits = tuple(limits)
         for i, task in enumerate(self.tasks):
-            if not isinstance(task, mink.BaseTask):
+            if not isinstance(task, BaseTask):
                 raise InvalidInputError(
                     f"tasks[{i}] must be a mink task (mink.Task subclass), got "
                     f"{type(task).__name__}"
@@ -130,6 +132,10 @@ class RowQP:
         self.fast = bool(fast)
         model = robot.model
         self.n = robot.n
+        self._shape = (robot.n,)
+        self._daqp = self.solver == "daqp"
+        self._no_rows = np.zeros((0, robot.n))
+        self._sense = np.zeros(robot.n, dtype=np.intc)
         self.configuration = mink.Configuration(model, robot.qpos(robot.q_home))
         self._data = self.configuration.data
         self._qpos = self._data.qpos
@@ -180,8 +186,13 @@ class RowQP:
             H, c = self._mink_objective(target, w, posture)
         else:
             H, c = self._objective.objective(target, w, posture)
-        G, h = self._rows(q) if self.limits else (None, None)
-        return solve_box_qp(H, c, lo, hi, G, h, self.solver)
+        if self.limits or not self._daqp:
+            G, h = self._rows(q) if self.limits else (None, None)
+            return solve_box_qp(H, c, lo, hi, G, h, self.solver)
+        x, _, exitflag, _ = daqp.solve(H, c, self._no_rows, hi, lo, self._sense)
+        if exitflag <= 0:
+            return None
+        return np.minimum(np.maximum(x, lo, out=x), hi, out=x)
 
     def inequalities(self, q: ArrayLike) -> tuple[NDArray, NDArray]:
         """The user limits' (and collision limit's) rows ``G dq <= h`` at ``q``, ``dt = 1``.
@@ -210,12 +221,14 @@ class RowQP:
         hi: NDArray,
         posture: NDArray | None,
     ) -> None:
-        n = (self.n,)
+        n = self._shape
+        if q.shape == n and lo.shape == n and hi.shape == n and T_target.shape == (4, 4):
+            if posture is None or posture.shape == n:
+                return
         for name, a in (("q", q), ("lo", lo), ("hi", hi), ("posture", posture)):
             if a is not None and np.shape(a) != n:
                 raise InvalidInputError(f"{name} must have shape {n}, got {np.shape(a)}")
-        if np.shape(T_target) != (4, 4):
-            raise InvalidInputError(f"T_target must be 4x4, got shape {np.shape(T_target)}")
+        raise InvalidInputError(f"T_target must be 4x4, got shape {np.shape(T_target)}")
 
     def _set(self, q: NDArray) -> None:
         """Kinematics at ``q``: the configuration's full update only when mink code reads it."""
@@ -238,7 +251,7 @@ class RowQP:
             self._frame.set_position_cost(weights.position)
             self._frame.set_orientation_cost(weights.orientation)
             self._damping.set_cost(np.sqrt(weights.damping))
-            default: list[mink.BaseTask] = [self._frame, self._damping]
+            default: list[BaseTask] = [self._frame, self._damping]
             if posture is not None:
                 qpos = cfg.q
                 qpos[self._qpos_adr] += posture
@@ -251,7 +264,7 @@ class RowQP:
             H, c = H + H_user, c + c_user
         return H, c
 
-    def _task_sum(self, tasks: Sequence[mink.BaseTask]) -> tuple[NDArray, NDArray]:
+    def _task_sum(self, tasks: Sequence[BaseTask]) -> tuple[NDArray, NDArray]:
         """Sum of the tasks' objectives, the robot's block, each checked for its shape."""
         nv, dof = self.robot.model.nv, self._dof
         H, c = np.zeros((self.n, self.n)), np.zeros(self.n)
