@@ -372,6 +372,13 @@ def _bench_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_step(args: argparse.Namespace) -> int:
+    from .bench import step
+
+    step.run(out_dir=args.out, quick=args.quick)
+    return 0
+
+
 def _bench_obstacles(args: argparse.Namespace) -> int:
     from .bench import obstacles
 
@@ -495,6 +502,12 @@ def build_parser() -> argparse.ArgumentParser:
     b_plan.add_argument("--cases", type=int, default=100, help="cases per arm and set")
     b_plan.add_argument("--quick", action="store_true", help="a few cases, for a smoke test")
     b_plan.set_defaults(func=_bench_plan)
+    b_step = bench_sub.add_parser(
+        "step", help="microseconds per row QP: mink's solve_ik, RowQP and the FK floor"
+    )
+    b_step.add_argument("--out", default="results", help="output folder (default: results)")
+    b_step.add_argument("--quick", action="store_true", help="fewer rows and repetitions")
+    b_step.set_defaults(func=_bench_step)
     b_obst = bench_sub.add_parser(
         "obstacles", help="random local moves with a ball in the way: pinv, qp, qp avoiding"
     )

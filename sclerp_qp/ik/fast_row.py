@@ -93,6 +93,10 @@ class FastRowObjective:
         self.dof = np.asarray(dof, dtype=np.intp)
         n = len(self.dof)
         self._jac = np.empty((6, model.nv))
+        # Views into the buffers (of data, which outlives this object): cheaper than indexing.
+        self._jacp, self._jacr = self._jac[:3], self._jac[3:]
+        self._xmat = data.site_xmat[self.site_id]
+        self._xpos = data.site_xpos[self.site_id]
         self._diag = slice(None, None, n + 1)
         self._all_dofs = n == model.nv and np.array_equal(self.dof, np.arange(n))
         self._weights: QpWeights | None = None
@@ -108,12 +112,10 @@ class FastRowObjective:
             weights: The QP weights.
             posture: The posture reference ``dq_ref`` (n,), or None.
         """
-        d, s = self.data, self.site_id
-        jac = self._jac
-        mujoco.mj_jacSite(self.model, d, jac[:3], jac[3:], s)
-        J = jac if self._all_dofs else jac[:, self.dof]
-        xmat = d.site_xmat[s]
-        frame = wxyz_xyz(xmat, d.site_xpos[s])
+        mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.site_id)
+        J = self._jac if self._all_dofs else self._jac[:, self.dof]
+        xmat = self._xmat
+        frame = wxyz_xyz(xmat, self._xpos)
         if _native is not None:
             error = _native.se3_rminus(target, frame)
             jlog = _native.se3_jlog(_native.se3_inverse_multiply(target, frame))

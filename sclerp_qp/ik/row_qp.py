@@ -55,7 +55,7 @@ from ..errors import InvalidInputError
 from ..robot.robot import Robot
 from .collision_limit import CollisionLimit
 from .fast_row import FastRowObjective, wxyz_xyz
-from .solvers import check_solver, solve_box_qp
+from .solvers import c_float, check_solver, solve_box_qp
 from .weights import QpWeights
 
 DT = 1.0
@@ -179,8 +179,9 @@ class RowQP:
             InvalidInputError: Wrong shapes, or a user task or limit with the wrong shapes.
         """
         w = self.weights if weights is None else _checked_weights(weights)
-        self._check_shapes(q, T_target, lo, hi, posture)
+        lo, hi = self._checked(q, T_target, lo, hi, posture)
         self._set(q)
+        T_target = np.asarray(T_target, dtype=np.float64)
         target = wxyz_xyz(T_target[:3, :3].ravel(), T_target[:3, 3])
         if self._through_mink:
             H, c = self._mink_objective(target, w, posture)
@@ -213,22 +214,24 @@ class RowQP:
 
     # -- internals ------------------------------------------------------------------------------
 
-    def _check_shapes(
+    def _checked(
         self,
         q: NDArray,
         T_target: NDArray,
         lo: NDArray,
         hi: NDArray,
         posture: NDArray | None,
-    ) -> None:
+    ) -> tuple[NDArray, NDArray]:
+        """Raise on a wrong shape; ``lo`` and ``hi`` as C-contiguous float64 (DAQP reads the raw
+        buffers: a strided or integer array would be read as garbage, not refused)."""
         n = self._shape
-        if q.shape == n and lo.shape == n and hi.shape == n and T_target.shape == (4, 4):
-            if posture is None or posture.shape == n:
-                return
-        for name, a in (("q", q), ("lo", lo), ("hi", hi), ("posture", posture)):
-            if a is not None and np.shape(a) != n:
-                raise InvalidInputError(f"{name} must have shape {n}, got {np.shape(a)}")
-        raise InvalidInputError(f"T_target must be 4x4, got shape {np.shape(T_target)}")
+        shapes_ok = q.shape == n and lo.shape == n and hi.shape == n and T_target.shape == (4, 4)
+        if not (shapes_ok and (posture is None or posture.shape == n)):
+            for name, a in (("q", q), ("lo", lo), ("hi", hi), ("posture", posture)):
+                if a is not None and np.shape(a) != n:
+                    raise InvalidInputError(f"{name} must have shape {n}, got {np.shape(a)}")
+            raise InvalidInputError(f"T_target must be 4x4, got shape {np.shape(T_target)}")
+        return c_float(lo), c_float(hi)
 
     def _set(self, q: NDArray) -> None:
         """Kinematics at ``q``: the configuration's full update only when mink code reads it."""

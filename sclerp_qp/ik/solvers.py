@@ -27,6 +27,13 @@ _SENSE = [np.zeros(n, dtype=np.intc) for n in range(33)]
 _UNBOUNDED_BELOW = -1e30
 
 
+def c_float(a: NDArray) -> NDArray:
+    """``a`` as a C-contiguous float64 array (itself when it is one already)."""
+    if a.dtype == np.float64 and a.flags.c_contiguous:
+        return a
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
 def check_solver(solver: str) -> str:
     """Return ``solver`` if qpsolvers has it installed, else raise listing the installed ones."""
     if solver not in qpsolvers.available_solvers:
@@ -40,15 +47,17 @@ def solve_daqp(
     """DAQP called directly: the box as simple bounds, ``G dq <= h`` as general rows.
 
     The caller guarantees the shapes (H (n, n), c, lo, hi (n,), G (m, n), h (m,)): DAQP reads
-    raw buffers, and a wrong shape would crash the process rather than raise.
+    raw buffers, and a wrong shape would crash the process rather than raise. (A strided or
+    non-float array would be read as garbage: every array is made C-contiguous float64 here.)
     """
+    H, c, lo, hi = c_float(H), c_float(c), c_float(lo), c_float(hi)
     n = H.shape[0]
     if G is None or len(G) == 0:
         A = _NO_ROWS[n] if n < len(_NO_ROWS) else np.zeros((0, n))
         bu, bl = hi, lo
     else:
         A = np.ascontiguousarray(G, dtype=float)
-        bu = np.concatenate([hi, h])
+        bu = np.concatenate([hi, np.asarray(h, dtype=np.float64)])
         bl = np.concatenate([lo, np.full(len(h), _UNBOUNDED_BELOW)])
     m = len(bu)
     sense = _SENSE[m] if m < len(_SENSE) else np.zeros(m, dtype=np.intc)

@@ -179,6 +179,22 @@ def test_mink_step_differs_from_the_world_frame_qp_step():
     assert np.abs(dq - old).max() > 1e-5  # two different Gauss-Newton steps
 
 
+def test_strided_and_integer_boxes_give_the_same_row():
+    # DAQP reads raw buffers: a strided view or an int array must be converted, not misread.
+    robot = sq.robots.panda()
+    rng = np.random.default_rng(4)
+    q, T_target, step, _, _ = _random_state(robot, rng)
+    lo, hi = _box(robot, q, step)
+    row = RowQP(robot)
+    expected = row.solve(q, T_target, lo, hi)
+    strided = np.stack([lo, hi], axis=1)
+    np.testing.assert_array_equal(row.solve(q, T_target, strided[:, 0], strided[:, 1]), expected)
+    ones = np.ones(robot.n, dtype=int)
+    np.testing.assert_array_equal(
+        row.solve(q, T_target, -ones, ones), row.solve(q, T_target, -ones * 1.0, ones * 1.0)
+    )
+
+
 def test_osqp_backend_agrees_with_daqp():
     robot = sq.robots.panda()
     rng = np.random.default_rng(3)
