@@ -1,19 +1,22 @@
 """Inverse kinematics inside the joint limits: the goal configurations the repair steers toward.
 
-Each solve iterates the differential-IK QP of :mod:`sclerp_qp.ik.qp` on the full pose error, with
-the joint limits as hard bounds, from several starting configurations (multi-start).
+Each solve iterates the row QP of :class:`~sclerp_qp.ik.row_qp.RowQP` (mink's FrameTask toward
+the goal, DampingTask, the joint limits as hard bounds) from several starting configurations
+(multi-start).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from ..geometry.se3 import point_jacobian, pose_error
+from ..geometry.se3 import pose_error
 from ..robot.kinematic import Kinematic
-from .qp import QpWeights, qp_step
+from .row_qp import RowQP
+from .weights import QpWeights
 
 
 @dataclass(frozen=True)
@@ -40,6 +43,29 @@ class IkSolution:
 
 _STALL = 10
 _IK_WEIGHTS = QpWeights(position=1.0, orientation=0.5, damping=1e-5, posture=0.0)
+_MAX_TRANSLATION, _MAX_ROTATION = 0.2, 0.5
+
+
+def _toward(T: NDArray, T_goal: NDArray, e: NDArray, ep: float, ew: float) -> NDArray:
+    """``T_goal``, or a pose at most 0.2 m and 0.5 rad from ``T`` toward it.
+
+    ``e = [dp; ω]`` is the world-frame error from ``T`` to ``T_goal`` (norms ``ep``, ``ew``); the
+    pose moves ``T``'s position by the clipped ``dp`` and turns its rotation by the clipped ``ω``.
+    """
+    s_p = min(1.0, _MAX_TRANSLATION / max(ep, 1e-12))
+    s_w = min(1.0, _MAX_ROTATION / max(ew, 1e-12))
+    if s_p >= 1.0 and s_w >= 1.0:
+        return T_goal
+    T_step = np.eye(4)
+    T_step[:3, 3] = T[:3, 3] + s_p * e[:3]
+    if s_w >= 1.0:
+        T_step[:3, :3] = T_goal[:3, :3]
+    else:
+        quat, turn = np.empty(4), np.empty(9)
+        mujoco.mju_axisAngle2Quat(quat, e[3:] / ew, s_w * ew)
+        mujoco.mju_quat2Mat(turn, quat)
+        T_step[:3, :3] = turn.reshape(3, 3) @ T[:3, :3]
+    return T_step
 
 
 def solve_ik(
@@ -51,11 +77,13 @@ def solve_ik(
     max_iterations: int = 100,
     within_limits: bool = True,
     solver: str = "daqp",
+    row_qp: RowQP | None = None,
 ) -> IkSolution:
     """Iterate the QP from ``q_init`` until ``T_world_ee(q)`` reaches ``T_goal`` or progress stops.
 
-    Each iteration moves at most 0.5 rad (or m) a joint and at most 0.2 m / 0.5 rad of pose error,
-    which keeps the linearisation honest far from the goal.
+    Each iteration moves at most 0.5 rad (or m) a joint and targets a pose at most 0.2 m and
+    0.5 rad from the current one toward ``T_goal``, which keeps the linearisation honest far from
+    the goal.
 
     Args:
         robot: The robot.
@@ -67,16 +95,18 @@ def solve_ik(
         within_limits: Keep every iterate inside ``[lower, upper]``; False solves without limits
             (to tell a goal beyond reach from one that only the limits forbid).
         solver: The QP backend.
+        row_qp: The row QP to iterate (built from ``robot``, ``solver`` and IK weights if None).
 
     Returns:
-        The last iterate and its errors.
+        The best iterate and its errors (position and rotation angle, world frame).
     """
+    row = RowQP(robot, _IK_WEIGHTS, solver) if row_qp is None else row_qp  # type: ignore[arg-type]
     lower = robot.lower if within_limits else np.full(robot.n, -np.inf)
     upper = robot.upper if within_limits else np.full(robot.n, np.inf)
     q = np.clip(q_init, lower, upper)
     best, best_error, stalled = None, np.inf, 0
     for _ in range(max_iterations):
-        T, J_s = robot.kinematics(q)
+        T = robot.kinematics(q)[0]
         e = pose_error(T, T_goal)
         ep, ew = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
         error = ep + 0.1 * ew
@@ -87,11 +117,9 @@ def solve_ik(
             break
         if stalled >= _STALL:  # pinned against the limits: this start will not get there
             break
-        e[:3] *= min(1.0, 0.2 / max(ep, 1e-12))
-        e[3:] *= min(1.0, 0.5 / max(ew, 1e-12))
         lb = np.maximum(lower - q, -0.5)
         ub = np.minimum(upper - q, 0.5)
-        dq = qp_step(point_jacobian(T, J_s), e, lb, ub, _IK_WEIGHTS, solver=solver)
+        dq = row.solve(q, _toward(T, T_goal, e, ep, ew), lb, ub)
         if dq is None or np.abs(dq).max() < 1e-12:
             break
         q = np.clip(q + dq, lower, upper)
@@ -130,9 +158,16 @@ def goal_configurations(
     starts = list(seeds) + [rng.uniform(robot.lower, robot.upper) for _ in range(samples)]
     solutions: list[IkSolution] = []
     closest: IkSolution | None = None
+    row = RowQP(robot, _IK_WEIGHTS, solver)  # type: ignore[arg-type]
     for q0 in starts:
         sol = solve_ik(
-            robot, T_goal, q0, 0.1 * position_tolerance, 0.1 * orientation_tolerance, solver=solver
+            robot,
+            T_goal,
+            q0,
+            0.1 * position_tolerance,
+            0.1 * orientation_tolerance,
+            solver=solver,
+            row_qp=row,
         )
         if closest is None or sol.position_error < closest.position_error:
             closest = sol

@@ -65,8 +65,9 @@ DT = 1.0
 class RowQP:
     """The differential-IK QP of one row, from mink's tasks and limits (module docstring).
 
-    Built once per plan and called once per QP solve. Not thread-safe (it owns one
-    ``mink.Configuration``).
+    Built once per plan and called once per QP solve. It works in the robot's one
+    ``mink.Configuration`` (:meth:`Robot.configuration`), so, like the Robot, it is not
+    thread-safe.
 
     Attributes:
         robot: The robot.
@@ -74,8 +75,8 @@ class RowQP:
         solver: The qpsolvers backend (``"daqp"`` is called directly).
         tasks: The user's extra mink tasks (built on ``robot.model``).
         limits: The user's extra mink limits (and :class:`CollisionLimit`).
-        configuration: The ``mink.Configuration`` of ``robot.model`` the tasks and limits see;
-            after a solve it holds :meth:`Robot.qpos` of that solve's ``q``.
+        configuration: The ``mink.Configuration`` of ``robot.model`` the tasks and limits see
+            (``robot.configuration()``); during a solve it holds the solve's ``q``.
         fast: Whether the default tasks use the hand-assembled objective (else mink's objects).
     """
 
@@ -136,19 +137,24 @@ class RowQP:
         self._daqp = self.solver == "daqp"
         self._no_rows = np.zeros((0, robot.n))
         self._sense = np.zeros(robot.n, dtype=np.intc)
-        self.configuration = mink.Configuration(model, robot.qpos(robot.q_home))
+        # The robot's one Configuration (a MuJoCo data costs ~0.4 ms to allocate); every solve
+        # sets the robot's joints before any use.
+        self.configuration = robot.configuration()
         self._data = self.configuration.data
         self._qpos = self._data.qpos
         self._qpos_adr = _index(robot.qpos_adr)
         self._dof = np.asarray(robot.dof_adr, dtype=np.intp)
+        self._frozen = np.setdiff1d(np.arange(model.nq), robot.qpos_adr)
+        self._frozen_qpos = model.qpos0[self._frozen].copy()
         self._objective = FastRowObjective(model, self._data, robot.site_id, self._dof)
         self._through_mink = bool(self.tasks) or not self.fast
         self._needs_update = self._through_mink or any(
             not isinstance(lim, CollisionLimit) for lim in self.limits
         )
-        self._frame = mink.FrameTask(robot.ee_site, "site", 1.0, 1.0)
-        self._damping = mink.DampingTask(model, 1.0)
-        self._posture = mink.PostureTask(model, 1.0)
+        if not self.fast:
+            self._frame = mink.FrameTask(robot.ee_site, "site", 1.0, 1.0)
+            self._damping = mink.DampingTask(model, 1.0)
+            self._posture = mink.PostureTask(model, 1.0)
 
     # -- public API -----------------------------------------------------------------------------
 
@@ -236,6 +242,8 @@ class RowQP:
     def _set(self, q: NDArray) -> None:
         """Kinematics at ``q``: the configuration's full update only when mink code reads it."""
         self._qpos[self._qpos_adr] = q
+        if self._frozen.size:  # the shared configuration may have been moved elsewhere
+            self._qpos[self._frozen] = self._frozen_qpos
         if self._needs_update:
             self.configuration.update()
         else:

@@ -369,6 +369,21 @@ def test_door_scene_robot_solves_with_the_door_joints_frozen(door_robot):
         np.testing.assert_allclose(user.solve(q, T_target, lo, hi, posture, weights), v, atol=1e-9)
 
 
+def test_frozen_joints_stay_at_qpos0_whoever_moved_the_shared_configuration(door_robot):
+    robot = door_robot
+    q = np.array([0.3, -0.5, 0.2, 1.2, 0.1, 0.8, 0.0])
+    T_target = robot.fk(q + 0.05)
+    row = RowQP(robot)
+    box = (robot.lower - q, robot.upper - q)
+    expected = row.solve(q, T_target, *box)
+    door = robot.model.jnt_qposadr[robot.model.joint("door_hinge").id]
+    opened = robot.qpos(q)
+    opened[door] = 0.7
+    row.configuration.update(opened)  # a user's mink code opens the door
+    np.testing.assert_array_equal(row.solve(q, T_target, *box), expected)
+    assert row.configuration.data.qpos[door] == robot.model.qpos0[door]
+
+
 def test_door_scene_rows_reduce_the_pose_error(door_robot):
     robot = door_robot
     q = np.array([0.3, -0.5, 0.2, 1.2, 0.1, 0.8, 0.0])  # elbow bent, away from a singularity
