@@ -12,12 +12,14 @@ from ``q`` (the kinematics at ``q`` included):
 - ``RowQP`` (the default row) and ``RowQP + posture`` (a posture reference given);
 - ``qp_step (world-frame)``: the planner's former row (``kinematics``, ``pose_error``,
   ``point_jacobian``, ``qp_step``), for reference;
-- ``floor``: the kinematics alone (MuJoCo FK and the site Jacobian, ``Robot.kinematics``).
+- ``floor``: the kinematics alone (MuJoCo FK and the Jacobian, ``Robot.kinematics``).
 
-A method's figure is the median over :data:`REPEATS` passes of the mean time of a row in a pass;
-all methods of an arm run back to back, so the ratios compare the same rows under the same
-load. The largest ``|dq - v_mink|`` over the rows is printed beside each RowQP figure, so a fast
-wrong answer cannot pass unnoticed.
+The rows are timed in chunks of :data:`CHUNK` over :data:`REPEATS` passes; a method's figure is
+the median over the chunks of the mean time of a row (and the fastest chunk: on a shared machine
+another process's time slice inflates a share of the chunks). All methods of an arm run back to
+back, so the ratios compare the same rows under the same load. The largest ``|dq - v_mink|``
+over the rows (mink solved to DAQP's feasibility tolerance 1e-12) is printed beside each RowQP
+figure, so a fast wrong answer cannot pass unnoticed.
 """
 
 from __future__ import annotations
@@ -47,7 +49,10 @@ STATES = 200
 """Rows per arm."""
 
 REPEATS = 7
-"""Timed passes over the rows; the median pass is reported."""
+"""Timed passes over the rows."""
+
+CHUNK = 10
+"""Rows timed together: short enough that another process's time slice spoils few chunks."""
 
 GOAL_US = 20.0
 """The target for the default row (µs)."""
@@ -72,13 +77,15 @@ class Timing(NamedTuple):
     Attributes:
         arm: The arm.
         method: What was timed.
-        us_per_row: Median over the passes of the mean time of one row (µs).
+        us_per_row: Median over the chunks of the mean time of one row (µs).
+        best_us_per_row: The fastest chunk's mean time of one row (µs).
         max_deviation: Largest ``|dq - v_mink|`` over the rows (rad or m), or None.
     """
 
     arm: str
     method: str
     us_per_row: float
+    best_us_per_row: float
     max_deviation: float | None
 
 
@@ -94,14 +101,17 @@ def _rows(robot: Robot, rng: np.random.Generator, count: int) -> list[Row]:
     return rows
 
 
-def _median_us(solve: Callable[[Row], object], rows: list[Row], repeats: int) -> float:
-    passes = []
+def _chunk_us(solve: Callable[[Row], object], rows: list[Row], repeats: int) -> NDArray:
+    """Mean µs a row of every chunk of :data:`CHUNK` rows, over ``repeats`` passes."""
+    times = []
     for _ in range(repeats):
-        start = time.perf_counter()
-        for row in rows:
-            solve(row)
-        passes.append((time.perf_counter() - start) / len(rows))
-    return float(np.median(passes)) * 1e6
+        for k in range(0, len(rows), CHUNK):
+            chunk = rows[k : k + CHUNK]
+            start = time.perf_counter()
+            for row in chunk:
+                solve(row)
+            times.append((time.perf_counter() - start) / len(chunk))
+    return np.array(times) * 1e6
 
 
 def _arm(name: str, robot: Robot, count: int, repeats: int) -> list[Timing]:
@@ -148,7 +158,10 @@ def _arm(name: str, robot: Robot, count: int, repeats: int) -> list[Timing]:
         if compare:
             got = [solve(r) for r in rows]
             deviation = max(float(np.abs(g - v).max()) for g, v in zip(got, reference, strict=True))
-        timings.append(Timing(name, method, _median_us(solve, rows, repeats), deviation))
+        chunks = _chunk_us(solve, rows, repeats)
+        timings.append(
+            Timing(name, method, float(np.median(chunks)), float(chunks.min()), deviation)
+        )
     return timings
 
 
@@ -173,15 +186,32 @@ def run(out_dir: str | Path = "results", quick: bool = False) -> str:
         mink_us = next(u.us_per_row for u in timings if u.arm == t.arm)
         deviation = "–" if t.max_deviation is None else f"{t.max_deviation:.1e}"
         rows.append(
-            [t.arm, t.method, f"{t.us_per_row:.1f}", f"{mink_us / t.us_per_row:.1f}×", deviation]
+            [
+                t.arm,
+                t.method,
+                f"{t.us_per_row:.1f}",
+                f"{t.best_us_per_row:.1f}",
+                f"{mink_us / t.us_per_row:.1f}×",
+                deviation,
+            ]
         )
-    columns = ("arm", "method", "µs a row", "speed-up vs solve_ik", "max |dq − v_mink|")
+    columns = (
+        "arm",
+        "method",
+        "µs a row (median)",
+        "µs a row (best)",
+        "speed-up vs solve_ik",
+        "max |dq − v_mink|",
+    )
     table = markdown_table(columns, rows, text_columns=2)
     default = [t.us_per_row for t in timings if t.method == "RowQP (default row)"]
+    floor = [t.us_per_row for t in timings if t.method.startswith("floor")]
     note = (
-        f"{count} random rows an arm (seed {SEED}), median of {repeats} passes. The default row "
+        f"{count} random rows an arm (seed {SEED}), {repeats} passes timed in chunks of {CHUNK} "
+        "rows: the median and the fastest chunk. The default row "
         f"(RowQP, no user tasks or limits) takes {min(default):.1f}–{max(default):.1f} µs "
-        f"(goal <= {GOAL_US:.0f} µs). numpy {np.__version__}, mink {version('mink')}, "
+        f"(goal <= {GOAL_US:.0f} µs), the FK + Jacobian floor {min(floor):.1f}–"
+        f"{max(floor):.1f} µs. numpy {np.__version__}, mink {version('mink')}, "
         f"daqp {version('daqp')}, Python {platform.python_version()}, {platform.machine()}, "
         f"{os.cpu_count()} CPUs shared, 1-min load average {load:.2f} at the start of the run"
         f"{' (quick run)' if quick else ''}."
