@@ -185,9 +185,8 @@ class RowQP:
             InvalidInputError: Wrong shapes, or a user task or limit with the wrong shapes.
         """
         w = self.weights if weights is None else _checked_weights(weights)
-        lo, hi = self._checked(q, T_target, lo, hi, posture)
+        q, T_target, lo, hi, posture = self._checked(q, T_target, lo, hi, posture)
         self._set(q)
-        T_target = np.asarray(T_target, dtype=np.float64)
         target = wxyz_xyz(T_target[:3, :3].ravel(), T_target[:3, 3])
         if self._through_mink:
             H, c = self._mink_objective(target, w, posture)
@@ -227,17 +226,33 @@ class RowQP:
         lo: NDArray,
         hi: NDArray,
         posture: NDArray | None,
-    ) -> tuple[NDArray, NDArray]:
-        """Raise on a wrong shape; ``lo`` and ``hi`` as C-contiguous float64 (DAQP reads the raw
-        buffers: a strided or integer array would be read as garbage, not refused)."""
+    ) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray | None]:
+        """The arguments as float arrays, ``lo`` and ``hi`` C-contiguous float64 (DAQP reads the
+        raw buffers: a strided or integer array would be read as garbage, not refused).
+
+        Raises:
+            InvalidInputError: A wrong shape.
+        """
         n = self._shape
-        shapes_ok = q.shape == n and lo.shape == n and hi.shape == n and T_target.shape == (4, 4)
-        if not (shapes_ok and (posture is None or posture.shape == n)):
+        try:
+            ok = q.shape == n and lo.shape == n and hi.shape == n and T_target.shape == (4, 4)
+            ok = ok and (posture is None or posture.shape == n)
+        except AttributeError:  # not arrays: convert, then check
+            ok = False
+        if not ok:
+            q, lo, hi = (
+                np.asarray(q, dtype=float),
+                np.asarray(lo, dtype=float),
+                np.asarray(hi, dtype=float),
+            )
+            T_target = np.asarray(T_target, dtype=float)
+            posture = None if posture is None else np.asarray(posture, dtype=float)
             for name, a in (("q", q), ("lo", lo), ("hi", hi), ("posture", posture)):
-                if a is not None and np.shape(a) != n:
-                    raise InvalidInputError(f"{name} must have shape {n}, got {np.shape(a)}")
-            raise InvalidInputError(f"T_target must be 4x4, got shape {np.shape(T_target)}")
-        return c_float(lo), c_float(hi)
+                if a is not None and a.shape != n:
+                    raise InvalidInputError(f"{name} must have shape {n}, got {a.shape}")
+            if T_target.shape != (4, 4):
+                raise InvalidInputError(f"T_target must be 4x4, got shape {T_target.shape}")
+        return q, np.asarray(T_target, dtype=np.float64), c_float(lo), c_float(hi), posture
 
     def _set(self, q: NDArray) -> None:
         """Kinematics at ``q``: the configuration's full update only when mink code reads it."""

@@ -195,6 +195,18 @@ def test_strided_and_integer_boxes_give_the_same_row():
     )
 
 
+def test_lists_are_accepted_and_an_empty_box_has_no_solution():
+    robot = sq.robots.scara()
+    q = np.array([0.3, 0.4, 0.1, 0.2])
+    T_target = robot.fk(q + 0.05)
+    row = RowQP(robot)
+    box = (np.full(robot.n, -0.1), np.full(robot.n, 0.1))
+    expected = row.solve(q, T_target, *box)
+    got = row.solve(q.tolist(), T_target.tolist(), box[0].tolist(), box[1].tolist())
+    np.testing.assert_array_equal(got, expected)
+    assert row.solve(q, T_target, box[1], box[0]) is None  # lo > hi
+
+
 def test_osqp_backend_agrees_with_daqp():
     robot = sq.robots.panda()
     rng = np.random.default_rng(3)
