@@ -1,1 +1,12 @@
-"""Differential IK: the row QP, the multi-start IK inside the limits, the collision rows."""
+"""Differential IK: the row QP, the multi-start IK inside the limits, the collision rows.
+
+- :mod:`~sclerp_qp.ik.row_qp`: :class:`RowQP`, the row QP built from mink's tasks and limits
+  (user tasks and limits welcome); :mod:`~sclerp_qp.ik.fast_row` its hand-assembled default
+  objective, the same numbers as mink's tasks.
+- :mod:`~sclerp_qp.ik.weights` (:class:`QpWeights`), :mod:`~sclerp_qp.ik.solvers` (DAQP called
+  directly, other qpsolvers backends).
+- :mod:`~sclerp_qp.ik.qp`: the former world-frame row QP ``qp_step``.
+- :mod:`~sclerp_qp.ik.multistart`: goal configurations inside the limits.
+- :mod:`~sclerp_qp.ik.collision`: obstacle and self-collision rows;
+  :mod:`~sclerp_qp.ik.collision_limit` the same rows as a ``mink.Limit``.
+"""
