@@ -105,6 +105,7 @@ class ObstacleAvoidance:
         margin: Pairs farther apart than this (m) give no row.
         obstacle_names: The obstacle geoms, in order.
         robot_geoms: The robot's collision geoms.
+        joint_names: The robot's joints, the columns of the rows.
     """
 
     def __init__(
@@ -158,6 +159,7 @@ class ObstacleAvoidance:
         self.safety = float(safety)
         self.gain = float(gain)
         self.margin = float(margin)
+        self.joint_names = tuple(robot.names)
         self._qpos = np.array(
             [self.model.jnt_qposadr[self.model.joint(n).id] for n in robot.names], dtype=np.intp
         )

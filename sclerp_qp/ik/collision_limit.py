@@ -57,8 +57,10 @@ class CollisionLimit(mink.Limit):
             raise InvalidInputError(
                 f"avoidance must be an ObstacleAvoidance, got {type(avoidance).__name__}"
             )
-        if not isinstance(robot, Robot) or len(avoidance._dof) != robot.n:
-            raise InvalidInputError("avoidance was not built for this robot")
+        if not isinstance(robot, Robot) or avoidance.joint_names != robot.names:
+            raise InvalidInputError(
+                f"avoidance was built for the joints {avoidance.joint_names}, not this robot's"
+            )
         self.robot = robot
         self.avoidance = avoidance
         self._columns = np.asarray(robot.dof_adr, dtype=np.intp)

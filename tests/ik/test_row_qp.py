@@ -452,18 +452,30 @@ def test_collision_limit_equals_obstacle_avoidance_rows(ball_scene):
     assert compared > 5
 
 
+def test_collision_limit_of_another_robot_is_refused(ball_scene):
+    robot, _ = ball_scene
+    scara = sq.robots.scara()
+    with pytest.raises(InvalidInputError, match="avoidance was built for the joints"):
+        CollisionLimit(scara, ObstacleAvoidance(robot, ["ball"]))
+    with pytest.raises(InvalidInputError, match=r"limits\[0\] is a CollisionLimit of another"):
+        RowQP(sq.robots.baxter(), limits=[CollisionLimit.around(robot, ["ball"])])
+
+
 def test_collision_limit_keeps_the_rows_in_a_solve(ball_scene):
     robot, path = ball_scene
     limit = CollisionLimit.around(robot, ["ball"], clearance=0.01)
-    row = RowQP(robot, limits=[limit])
+    row, free = RowQP(robot, limits=[limit]), RowQP(robot)
+    box = (np.full(robot.n, -0.1), np.full(robot.n, 0.1))
+    binding = 0
     for q in path:
         rows = limit.rows(q)
-        if rows is None:
+        if rows is None or np.any(rows[1] < 0.0):  # only rows that dq = 0 satisfies
             continue
-        dq = row.solve(q, robot.fk(path[-1]), np.full(robot.n, -0.1), np.full(robot.n, 0.1))
-        if dq is not None:
-            G, h = rows
-            assert np.all(G @ dq <= h + 1e-9)
+        G, h = rows
+        dq = row.solve(q, robot.fk(path[-1]), *box)
+        assert np.all(G @ dq <= h + 1e-9)
+        binding += bool(np.any(G @ free.solve(q, robot.fk(path[-1]), *box) > h + 1e-6))
+    assert binding > 0  # without the limit some of these rows would be crossed
 
 
 def test_collision_limit_agrees_with_mink_where_both_see_the_pair_apart(ball_scene):
