@@ -507,3 +507,18 @@ def test_collision_limit_agrees_with_mink_where_both_see_the_pair_apart(ball_sce
         np.testing.assert_allclose(h[a], hm[b], atol=1e-12)
         compared += len(h)
     assert compared > 5
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("position", -0.1),
+        ("orientation", float("nan")),
+        ("damping", float("inf")),
+        ("posture", "a"),
+    ],
+)
+def test_qp_weights_refuse_bad_values_and_name_the_field(field, value):
+    with pytest.raises(InvalidInputError, match=rf"QpWeights\.{field} must be a finite number"):
+        QpWeights(**{field: value})
+    assert QpWeights(**{field: np.float32(0.25)}).task.shape == (6,)
