@@ -7,7 +7,9 @@ the goal, DampingTask, the joint limits as hard bounds) from several starting co
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -32,6 +34,11 @@ class IkSolution:
     q: NDArray
     position_error: float
     orientation_error: float
+
+    @property
+    def error(self) -> float:
+        """The remaining error as one figure, position + 0.1 m/rad orientation (m)."""
+        return self.position_error + 0.1 * self.orientation_error
 
     def reaches(self, position_tolerance: float, orientation_tolerance: float) -> bool:
         """True if both errors are within the tolerances."""
@@ -68,7 +75,7 @@ def _toward(T: NDArray, T_goal: NDArray, e: NDArray, ep: float, ew: float) -> ND
     return T_step
 
 
-def solve_ik(
+def pose_ik(
     robot: Kinematic,
     T_goal: NDArray,
     q_init: NDArray,
@@ -77,6 +84,7 @@ def solve_ik(
     max_iterations: int = 100,
     within_limits: bool = True,
     solver: str = "daqp",
+    patience: int = _STALL,
     row_qp: RowQP | None = None,
 ) -> IkSolution:
     """Iterate the QP from ``q_init`` until ``T_world_ee(q)`` reaches ``T_goal`` or progress stops.
@@ -95,6 +103,8 @@ def solve_ik(
         within_limits: Keep every iterate inside ``[lower, upper]``; False solves without limits
             (to tell a goal beyond reach from one that only the limits forbid).
         solver: The QP backend.
+        patience: Give up after this many iterations without a 1% improvement (a start pinned
+            against the limits).
         row_qp: The row QP to iterate (built from ``robot``, ``solver`` and IK weights if None).
 
     Returns:
@@ -115,7 +125,7 @@ def solve_ik(
             best, best_error = IkSolution(q.copy(), ep, ew), error
         if ep <= position_tolerance and ew <= orientation_tolerance:
             break
-        if stalled >= _STALL:  # pinned against the limits: this start will not get there
+        if stalled >= patience:  # pinned against the limits: this start will not get there
             break
         lb = np.maximum(lower - q, -0.5)
         ub = np.minimum(upper - q, 0.5)
@@ -157,25 +167,102 @@ def goal_configurations(
     """
     starts = list(seeds) + [rng.uniform(robot.lower, robot.upper) for _ in range(samples)]
     solutions: list[IkSolution] = []
-    closest: IkSolution | None = None
+    attempts = solve_from(
+        robot,
+        T_goal,
+        starts,
+        (position_tolerance, orientation_tolerance),
+        solver,
+        enough,
+        solutions,
+    )
+    return solutions, min(attempts, key=lambda s: s.position_error)
+
+
+def solve_from(
+    robot: Kinematic,
+    T_goal: NDArray,
+    starts: Sequence[NDArray],
+    tol: tuple[float, float],
+    solver: str,
+    enough: int,
+    solutions: list[IkSolution],
+    **ik: int,
+) -> list[IkSolution]:
+    """Solve from each start; add distinct solutions to ``solutions``; return every attempt.
+
+    Stops once ``solutions`` holds ``enough``; ``ik`` goes to :func:`pose_ik`.
+    """
+    attempts = []
     row = RowQP(robot, _IK_WEIGHTS, solver)  # type: ignore[arg-type]
     for q0 in starts:
-        sol = solve_ik(
-            robot,
-            T_goal,
-            q0,
-            0.1 * position_tolerance,
-            0.1 * orientation_tolerance,
-            solver=solver,
-            row_qp=row,
+        sol = pose_ik(
+            robot, T_goal, q0, 0.1 * tol[0], 0.1 * tol[1], solver=solver, row_qp=row, **ik
         )
-        if closest is None or sol.position_error < closest.position_error:
-            closest = sol
-        if sol.reaches(position_tolerance, orientation_tolerance) and not any(
-            np.abs(sol.q - s.q).max() < 1e-3 for s in solutions
-        ):
+        attempts.append(sol)
+        if sol.reaches(*tol) and not any(np.abs(sol.q - s.q).max() < 1e-3 for s in solutions):
             solutions.append(sol)
             if len(solutions) >= enough:
                 break
-    assert closest is not None
-    return solutions, closest
+    return attempts
+
+
+class GoalSearch(NamedTuple):
+    """What the escalating goal IK found.
+
+    Attributes:
+        solutions: Distinct configurations inside the limits that reach the goal.
+        closest: The attempt with the smallest error (a solution if any).
+        starts: How many IK starts were tried (and polished), which is what "not found" rests on.
+    """
+
+    solutions: list[IkSolution]
+    closest: IkSolution
+    starts: int
+
+
+ESCALATION = 8
+"""The second stage draws this many times ``samples`` further random starts (at least 64)."""
+
+
+def find_goal_configurations(
+    robot: Kinematic,
+    T_goal: NDArray,
+    seeds: list[NDArray],
+    samples: int,
+    rng: np.random.Generator,
+    position_tolerance: float,
+    orientation_tolerance: float,
+    solver: str = "daqp",
+    extra_seeds: Sequence[NDArray] = (),
+) -> GoalSearch:
+    """Goal configurations inside the limits, escalating before it reports none.
+
+    1. :func:`goal_configurations` from ``seeds`` and ``samples`` random starts.
+    2. If none reaches the goal: the limit-free IK solution from the closest attempt, clipped into
+       the limits, the ``extra_seeds`` (e.g. rows of the blocked path) and
+       ``max(64, ESCALATION * samples)`` further random starts.
+    3. If still none: the four closest attempts polished with 500 iterations and no stall test
+       (Levenberg-Marquardt steps inside the box), which finishes goals pinned against limits.
+
+    A goal is called unreachable only after all of this, and :attr:`GoalSearch.starts` says how
+    many starts that was.
+    """
+    tol = (position_tolerance, orientation_tolerance)
+    solutions: list[IkSolution] = []
+    stage1 = list(seeds) + [rng.uniform(robot.lower, robot.upper) for _ in range(samples)]
+    attempts = solve_from(robot, T_goal, stage1, tol, solver, 4, solutions)
+    if not solutions:
+        nearest = min(attempts, key=IkSolution.error.fget)
+        free = pose_ik(robot, T_goal, nearest.q, within_limits=False, solver=solver)
+        draws = max(64, ESCALATION * samples)
+        stage2 = [np.clip(free.q, robot.lower, robot.upper), *extra_seeds]
+        stage2 += [rng.uniform(robot.lower, robot.upper) for _ in range(draws)]
+        attempts += solve_from(robot, T_goal, stage2, tol, solver, 4, solutions)
+    if not solutions:
+        stage3 = [a.q for a in sorted(attempts, key=IkSolution.error.fget)[:4]]
+        attempts += solve_from(
+            robot, T_goal, stage3, tol, solver, 1, solutions, max_iterations=500, patience=500
+        )
+    closest = solutions[0] if solutions else min(attempts, key=IkSolution.error.fget)
+    return GoalSearch(solutions, closest, len(attempts))

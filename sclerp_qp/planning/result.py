@@ -8,6 +8,8 @@ from enum import Enum
 import numpy as np
 from numpy.typing import NDArray
 
+from .reach import ForcedDeviation
+
 
 class Status(str, Enum):
     """How a plan ended. Only ``REACHED`` can come with ``success=True``.
@@ -30,6 +32,30 @@ class Status(str, Enum):
     UNREACHABLE = "unreachable"
     MAX_ITERATIONS = "max_iterations"
     BLOCKED = "blocked"
+
+    def __str__(self) -> str:
+        return self.value
+
+
+class Repair(str, Enum):
+    """How the ``qp`` planner repaired a path the limits blocked (see :mod:`.repairs`).
+
+    Attributes:
+        NONE: No repair: the screw was followed as it is (or ``pinv``).
+        NULL_SPACE: The screw tracked again with the redundancy steered toward a goal
+            configuration (on the screw within the tolerances).
+        DAMPED: Damped least squares: the hand lags where a singularity asks for unbounded speed.
+        PATH: The whole-path optimiser: the closest limit-respecting path to the screw it found.
+        BLEND: The screw as a soft task beside a posture on the joint line to a goal configuration.
+        JOINT_SPACE: A straight joint-space move; the screw is abandoned.
+    """
+
+    NONE = "none"
+    NULL_SPACE = "null_space"
+    DAMPED = "damped"
+    PATH = "path"
+    BLEND = "blend"
+    JOINT_SPACE = "joint_space"
 
     def __str__(self) -> str:
         return self.value
@@ -85,12 +111,17 @@ class PlanResult:
         max_joint_step: The largest change of any joint between consecutive rows (rad or m).
         iterations: Solver iterations spent (one per row for ``pinv``; QP solves for ``qp``).
         seconds: Wall-clock time of the plan.
-        repair: What the planner did when the screw path could not be followed: ``"none"``,
-            ``"null_space"``, ``"damped"``, ``"blend"`` or ``"joint_space"``.
+        repair: What the planner did when the screw path could not be followed (a
+            :class:`Repair`, equal to its string value: ``"none"``, ``"null_space"``, ...).
         message: A sentence for the user: what happened and, where it failed, why.
         min_clearance: The smallest distance between a robot geom and an obstacle (m), or None
             when no obstacles were given.
         closest_pair: The names of the two geoms that came closest, or None.
+        screw_leaves_reach: Where a repaired path leaves the screw: the stretch of the screw no
+            configuration inside the limits was found to reach, and how far (a
+            :class:`~sclerp_qp.planning.reach.ForcedDeviation`); None when the path stays on
+            the screw, or when every sampled pose of the screw was reached (the deviation is
+            then the planner's, not forced by the limits).
     """
 
     q: NDArray[np.float64]
@@ -109,10 +140,11 @@ class PlanResult:
     max_joint_step: float
     iterations: int
     seconds: float
-    repair: str = "none"
+    repair: Repair = Repair.NONE
     message: str = ""
     min_clearance: float | None = None
     closest_pair: tuple[str, str] | None = None
+    screw_leaves_reach: ForcedDeviation | None = None
 
     @property
     def q_final(self) -> NDArray[np.float64]:
