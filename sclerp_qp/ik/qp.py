@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 from .solvers import check_solver, solve_box_qp
 from .weights import QpWeights
 
-__all__ = ["InequalityRows", "LegacyRowQP", "QpWeights", "check_solver", "qp_step"]
+__all__ = ["InequalityRows", "QpWeights", "check_solver", "qp_step"]
 
 
 class InequalityRows(Protocol):
@@ -70,56 +70,3 @@ def qp_step(
     if dq_ref is not None:
         c -= weights.posture * dq_ref
     return solve_box_qp(H, c, lb, ub, G, h, solver)
-
-
-class LegacyRowQP:
-    """The row QP with the planner's call shape, on :func:`qp_step` (world-frame error).
-
-    Args:
-        robot: The robot.
-        weights: The default QP weights.
-        solver: The qpsolvers backend.
-        rows: Extra rows ``G dq <= h`` at a configuration (obstacles), or None.
-    """
-
-    def __init__(
-        self,
-        robot: object,
-        weights: QpWeights,
-        solver: str,
-        rows: InequalityRows | None = None,
-    ) -> None:
-        self.robot = robot
-        self.weights = weights
-        self.solver = solver
-        self.rows = rows
-
-    def inequalities(self, q: NDArray) -> tuple[NDArray, NDArray] | None:
-        """The extra rows ``G dq <= h`` at ``q``, or None."""
-        return None if self.rows is None else self.rows(q)
-
-    def solve(
-        self,
-        q: NDArray,
-        T_target: NDArray,
-        lo: NDArray,
-        hi: NDArray,
-        posture: NDArray | None = None,
-        weights: QpWeights | None = None,
-    ) -> NDArray | None:
-        """The displacement ``dq`` in ``[lo, hi]`` toward ``T_target`` from ``q``, or None."""
-        from ..geometry.se3 import point_jacobian, pose_error
-
-        T, J_s = self.robot.kinematics(q)
-        G, h = self.inequalities(q) or (None, None)
-        return qp_step(
-            point_jacobian(T, J_s),
-            pose_error(T, T_target),
-            lo,
-            hi,
-            weights or self.weights,
-            posture,
-            solver=self.solver,
-            G=G,
-            h=h,
-        )

@@ -166,6 +166,7 @@ class RowQP:
         hi: NDArray,
         posture: NDArray | None = None,
         weights: QpWeights | None = None,
+        origin: NDArray | None = None,
     ) -> NDArray | None:
         """The row's joint displacement ``dq`` (n,) toward ``T_target``, or None if infeasible.
 
@@ -177,6 +178,10 @@ class RowQP:
             posture: A joint displacement reference (n,) (a ``PostureTask`` with target
                 ``q + posture``), or None for no posture task.
             weights: Weights of this call instead of :attr:`weights`.
+            origin: Where the row started, when a row takes several solves (``q`` is then an
+                intermediate configuration): the limits bound the row's whole displacement
+                ``q - origin + dq``, i.e. their rows ``G v <= h`` are taken at ``origin`` and
+                become ``G dq <= h - G (q - origin)``. None: the row starts at ``q``.
 
         Returns:
             ``dq`` inside ``[lo, hi]`` (clipped to it), or None if the solver found no solution.
@@ -193,7 +198,7 @@ class RowQP:
         else:
             H, c = self._objective.objective(target, w, posture)
         if self.limits or not self._daqp:
-            G, h = self._rows(q) if self.limits else (None, None)
+            G, h = self._limit_rows_from(q, origin) if self.limits else (None, None)
             return solve_box_qp(H, c, lo, hi, G, h, self.solver)
         x, _, exitflag, _ = daqp.solve(H, c, self._no_rows, hi, lo, self._sense)
         if exitflag <= 0:
@@ -305,6 +310,20 @@ class RowQP:
             H += H_t[np.ix_(dof, dof)]
             c += c_t[dof]
         return H, c
+
+    def _limit_rows_from(
+        self, q: NDArray, origin: NDArray | None
+    ) -> tuple[NDArray | None, NDArray | None]:
+        """The limit rows for a displacement from ``q`` of a row that started at ``origin``."""
+        if origin is None or origin is q:
+            return self._rows(q)
+        origin = np.asarray(origin, dtype=float)
+        self._set(origin)
+        G, h = self._rows(origin)
+        self._set(q)
+        if G is None:
+            return G, h
+        return G, h - G @ (q - origin)
 
     def _rows(self, q: NDArray) -> tuple[NDArray | None, NDArray | None]:
         """The stacked limit rows on the robot's dofs, or ``(None, None)`` without any."""

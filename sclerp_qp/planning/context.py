@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..ik.multistart import GoalSearch
-from ..ik.qp import QpWeights
+from ..ik.weights import QpWeights
 from ..robot.kinematic import Kinematic
 from .options import PlanOptions
 from .reach import ForcedDeviation
@@ -27,6 +27,7 @@ class RowSolver(Protocol):
         hi: NDArray,
         posture: NDArray | None = None,
         weights: QpWeights | None = None,
+        origin: NDArray | None = None,
     ) -> NDArray | None: ...
 
     def inequalities(self, q: NDArray) -> tuple[NDArray, NDArray] | None: ...

@@ -10,7 +10,8 @@ import numpy as np
 
 from ..errors import InvalidInputError, UnknownChoiceError
 from ..geometry.screw import get_schedule
-from ..ik.qp import QpWeights, check_solver
+from ..ik.solvers import check_solver
+from ..ik.weights import QpWeights
 from ..robot.obstacles import check_obstacles
 from .result import Repair
 

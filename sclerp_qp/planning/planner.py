@@ -28,8 +28,9 @@ from .._checks import as_transform
 from ..errors import InvalidConfigurationError, InvalidInputError, UnknownChoiceError
 from ..geometry.screw import ScrewMotion
 from ..ik.collision import ObstacleAvoidance, blocked_message
+from ..ik.collision_limit import CollisionLimit
 from ..ik.multistart import GoalSearch, find_goal_configurations, pose_ik
-from ..ik.qp import LegacyRowQP
+from ..ik.row_qp import RowQP
 from ..robot.kinematic import Kinematic
 from ..robot.obstacles import check_obstacles
 from .context import Bounds, Outcome, PlanContext
@@ -111,9 +112,10 @@ def _plan(
     if method == "pinv":
         outcome = plan_pinv(robot, q0, T_goal, opts)
     else:
-        row = LegacyRowQP(robot, opts.weights, opts.solver, avoid)
+        limits = [*opts.limits, *([CollisionLimit(robot, avoid)] if avoid else [])]
+        row = RowQP(robot, opts.weights, opts.solver, opts.tasks, limits)
         bounds = Bounds.of(robot, opts.max_step)
-        ctx = PlanContext(robot, opts, bounds, row, guarded=avoid is not None)
+        ctx = PlanContext(robot, opts, bounds, row, guarded=bool(limits))
         outcome = _plan_qp(ctx, q0, T_goal)
     return _result(robot, outcome, T_goal, method, opts, time.perf_counter() - t0, avoid)
 

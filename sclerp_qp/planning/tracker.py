@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from ..geometry.screw import ScrewMotion, screw_distance
 from ..geometry.se3 import point_jacobian, pose_error
-from ..ik.qp import QpWeights
+from ..ik.weights import QpWeights
 from .context import PlanContext, RowBox
 
 ESCAPES = 6
@@ -142,7 +142,7 @@ def reach(
             r = null_space(point_jacobian(T, J_s), weights) @ (q_goal - q)
             half = 0.5 * np.minimum(box.hi - q_row, q_row - box.lo).min()
             posture = r * min(1.0, half / max(np.abs(r).max(), 1e-12))
-        dq = ctx.row.solve(q, T_target, box.lo - q, box.hi - q, posture, weights)
+        dq = ctx.row.solve(q, T_target, box.lo - q, box.hi - q, posture, weights, q_row)
         if dq is None:
             return Row(q, False, k + 1, error_before, error)
         q = np.clip(q + dq, box.lo, box.hi)

@@ -5,7 +5,7 @@ import itertools
 import mink
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from sclerp_qp.errors import InvalidInputError, InvalidTransformError, UnknownChoiceError
@@ -60,6 +60,8 @@ def test_endpoints(g0, g1):
 @given(_poses, _poses)
 def test_equals_mink_interpolate(g0, g1):
     T0, T1 = g0.as_matrix(), g1.as_matrix()
+    # A relative turn of exactly pi has two shortest screws; sclerp and mink may pick either.
+    assume(screw_distance(T0, T1).angle < np.pi - 1e-6)
     path = sclerp(T0, T1, TAUS)
     assert path.shape == (len(TAUS), 4, 4)
     assert np.abs(path - _mink_path(T0, T1, TAUS)).max() < 1e-10
