@@ -93,8 +93,51 @@ def screw_deviation(poses: NDArray, T_start: NDArray, T_goal: NDArray) -> tuple[
     return _refine(pos_dist, d_pos, taus), _refine(rot_dist, d_rot, taus)
 
 
+def combined_screw_deviation(
+    poses: NDArray, T_start: NDArray, T_goal: NDArray, orientation_weight: float = 0.1
+) -> float:
+    """Largest combined distance of ``poses`` from the screw path ``sclerp(T_start, T_goal, tau)``.
+
+    A pose's combined distance to the path point ``T(tau)`` is ``|p - p(tau)| + w·angle(R(tau)ᵀR)``
+    (m, with ``w = orientation_weight`` in m/rad), minimised over ``tau`` in [0, 1] jointly, so
+    position and orientation are measured at the *same* nearest path point. Neither separate
+    measure of :func:`screw_deviation` (position, or ``w`` times orientation) exceeds it.
+
+    Returns:
+        The largest over the poses of that minimum (m-equivalent), 0.0 for no poses.
+    """
+    return float(combined_deviations(poses, T_start, T_goal, orientation_weight).max(initial=0.0))
+
+
+def combined_deviations(
+    poses: NDArray, T_start: NDArray, T_goal: NDArray, orientation_weight: float = 0.1
+) -> NDArray:
+    """Each pose's combined distance (see :func:`combined_screw_deviation`) to the screw path, (N,).
+
+    Dense samples of ``tau``, then a golden-section refinement in the bracket around the best.
+    """
+    motion = ScrewMotion.between(T_start, T_goal)
+    taus = np.linspace(0.0, 1.0, _SAMPLES)
+    path = motion.at(taus)
+    p, R = poses[:, :3, 3], poses[:, :3, :3]
+
+    def dist(tau: NDArray) -> NDArray:
+        Tt = motion.at(tau)
+        d_rot = rotation_angle(np.swapaxes(Tt[:, :3, :3], 1, 2) @ R)
+        return np.linalg.norm(Tt[:, :3, 3] - p, axis=1) + orientation_weight * d_rot
+
+    d_pos = np.linalg.norm(path[None, :, :3, 3] - p[:, None], axis=2)
+    d_rot = rotation_angle(np.swapaxes(path[None, :, :3, :3], 2, 3) @ R[:, None])
+    return _refine_each(dist, d_pos + orientation_weight * d_rot, taus)
+
+
 def _refine(dist, sampled: NDArray, taus: NDArray) -> float:
     """Golden-section search of ``dist`` around each row's best sample; the largest minimum."""
+    return float(_refine_each(dist, sampled, taus).max(initial=0.0))
+
+
+def _refine_each(dist, sampled: NDArray, taus: NDArray) -> NDArray:
+    """Golden-section search of ``dist`` around each row's best sample; each row's minimum."""
     k = np.argmin(sampled, axis=1)
     a = taus[np.maximum(k - 1, 0)]
     b = taus[np.minimum(k + 1, len(taus) - 1)]
@@ -110,8 +153,7 @@ def _refine(dist, sampled: NDArray, taus: NDArray) -> float:
         x1, x2 = x1n, x2n
         f = dist(np.where(left, x1, x2))
         f1, f2 = np.where(left, f, f2), np.where(left, f1, f)
-    best = np.minimum(np.minimum(f1, f2), sampled.min(axis=1))
-    return float(best.max(initial=0.0))
+    return np.minimum(np.minimum(f1, f2), sampled.min(axis=1))
 
 
 def evaluate_path(robot: Kinematic, q: NDArray, T_start: NDArray, T_goal: NDArray) -> PathMetrics:
