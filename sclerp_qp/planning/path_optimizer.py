@@ -1,0 +1,874 @@
+"""Whole-path optimisation: the joint path whose every row stays nearest the screw, all at once.
+
+The row-by-row tracker commits to one row at a time; where the joint limits block the screw, the
+repairs it falls back on leave the screw far more than they must. This module optimises all rows
+of a path together. With rows ``q_0 = q_start`` (fixed), ``q_1 .. q_K`` and one free, monotone
+screw parameter per row ``0 <= tau_1 <= ... <= tau_K = 1``, it solves
+
+.. math::
+
+    \\min_{q, \\tau} \\max_k \\; c_k + \\text{small mean, smoothness and goal terms}, \\qquad
+    c_k = |p_k(q_k) - p(\\tau_k)| + w \\, \\angle(R(\\tau_k)^T R_k(q_k))
+
+subject to ``lower <= q_k <= upper`` and ``|q_k - q_{k-1}| <= step`` (per joint) on every row, and
+optionally ``G (q_k - q_{k-1}) <= h`` with ``(G, h) = row_constraints(q_{k-1})`` (obstacle
+clearance rows, user limits). ``w = 0.1 m/rad`` keeps orientation in the objective: minimising
+position alone trades it away. The last row is pulled to ``T_goal`` by a stiff penalty (its
+``tau`` is fixed at 1), so the goal configuration may slide along its self-motion; a final polish
+then drives it within the tolerances (see :func:`optimize_path`).
+
+Each iteration is one Gauss-Newton QP of the whole path (a sequential QP): the pose error
+``e_k = [p(tau_k) - p_k; log(R(tau_k) R_k^T)]`` (world frame) is linearised in ``q_k`` (the point
+Jacobian and the inverse right Jacobian of SO(3)) and in ``tau_k`` (``dT/dtau = T(tau) [xi]`` with
+the screw's constant body twist ``xi``); the largest ``c_k`` becomes an epigraph variable ``t`` with
+one linearised row per waypoint; a trust region on ``q`` and ``tau`` keeps the model honest (the
+step is accepted by the ratio of actual to predicted decrease). The QP is sparse and banded (one
+``(n+1)``-block a waypoint, coupled to its neighbours by the step and smoothness rows); OSQP solves
+it with the problem set up once per candidate and its data updated in place, warm-started.
+
+Several initial paths (:func:`initial_paths`) are screened cheaply at a quarter of the waypoints
+(and four times the step bound), and the best are refined at full resolution.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import InvalidInputError
+from ..geometry.screw import ScrewMotion
+from ..geometry.se3 import point_jacobian, pose_error
+from ..geometry.so3 import rotation_vector
+from ..ik.qp import QpWeights, qp_step
+from ..robot.kinematic import Kinematic
+from .evaluate import combined_deviations, screw_deviation
+
+ORIENTATION_WEIGHT = 0.1
+"""Metres of deviation one radian of orientation deviation counts as (m/rad)."""
+
+RowConstraints = Callable[[NDArray], "tuple[NDArray, NDArray] | None"]
+"""``row_constraints(q) -> (G, h) | None``: rows ``G dq <= h`` on the displacement ``dq`` from ``q``."""
+
+Track = Callable[[NDArray, NDArray, NDArray], Sequence[NDArray]]
+"""``track(q0, T_from, T_to) -> rows``: follow ``sclerp(T_from, T_to, tau)`` from ``q0``; the rows
+(``rows[0] = q0``) end where the screw is blocked, or at ``T_to``."""
+
+
+class PathProblem(NamedTuple):
+    """What a path must do: follow ``motion`` to ``T_goal`` inside the bounds.
+
+    Attributes:
+        robot: The robot; ``robot.kinematics(q) -> (T_world_ee, J_s)``.
+        motion: The screw motion from ``T_world_ee(q_start)`` to ``T_goal``.
+        T_goal: The goal pose ``T_world_ee`` (4x4, base frame, metres).
+        lower: Joint lower limits every row keeps (n,), e.g. a hair inside the robot's.
+        upper: Joint upper limits (n,).
+        step: The most joint i may move between two rows (n,), > 0.
+        position_tolerance: The last row reaches the goal within this (m).
+        orientation_tolerance: And within this (rad).
+        row_constraints: Extra rows ``G dq <= h`` on each row's displacement from the row before,
+            evaluated there, or None.
+    """
+
+    robot: Kinematic
+    motion: ScrewMotion
+    T_goal: NDArray
+    lower: NDArray
+    upper: NDArray
+    step: NDArray
+    position_tolerance: float = 1e-4
+    orientation_tolerance: float = 1e-3
+    row_constraints: RowConstraints | None = None
+
+
+def path_problem(
+    robot: Kinematic,
+    q_start: ArrayLike,
+    T_goal: ArrayLike,
+    max_step: float = 0.1,
+    position_tolerance: float = 1e-4,
+    orientation_tolerance: float = 1e-3,
+    row_constraints: RowConstraints | None = None,
+) -> PathProblem:
+    """The problem of the planner's bounds: limits ``1e-9 * range`` inside, ``step`` by speed.
+
+    Joint i moves at most ``max_step * v_i / max(v)`` a row, ``v = robot.velocity_limits``.
+
+    Raises:
+        InvalidInputError: If ``max_step`` or a tolerance is not a positive number.
+    """
+    for name, value in (
+        ("max_step", max_step),
+        ("position_tolerance", position_tolerance),
+        ("orientation_tolerance", orientation_tolerance),
+    ):
+        if not (np.isfinite(value) and value > 0.0):
+            raise InvalidInputError(f"{name} must be a positive number, got {value!r}")
+    q0 = robot.check_q(q_start, "q_start")
+    T_goal = np.asarray(T_goal, dtype=float)
+    motion = ScrewMotion.between(robot.kinematics(q0)[0], T_goal)
+    v = np.asarray(robot.velocity_limits, dtype=float)
+    margin = 1e-9 * (robot.upper - robot.lower)
+    return PathProblem(
+        robot,
+        motion,
+        T_goal,
+        robot.lower + margin,
+        robot.upper - margin,
+        max_step * v / v.max(),
+        position_tolerance,
+        orientation_tolerance,
+        row_constraints,
+    )
+
+
+class OptimizedPath(NamedTuple):
+    """An optimised path, every figure recomputed by forward kinematics from its rows.
+
+    Attributes:
+        rows: (N, n) joint path; ``rows[0]`` is ``q_start``; every row inside the limits and every
+            step within the bound exactly, and the extra rows (if any) verified on every step.
+        reached: The last row is within both tolerances of ``T_goal``.
+        deviation: The largest combined deviation of a row from the screw path, position plus
+            0.1 m/rad times orientation at the jointly nearest path point (m-equivalent).
+        deviation_position: The largest distance of a row's position from the screw path (m).
+        deviation_orientation: The largest angle of a row's orientation from the path (rad).
+        candidate: The index of the initial path it was optimised from.
+        qp_solves: QP solves spent over all candidates.
+    """
+
+    rows: NDArray
+    reached: bool
+    deviation: float
+    deviation_position: float
+    deviation_orientation: float
+    candidate: int
+    qp_solves: int
+
+
+@dataclass(frozen=True)
+class OptimizerOptions:
+    """Knobs of :func:`optimize_path`; the defaults are what was measured.
+
+    Attributes:
+        waypoints: The fewest rows K of a refined path (more when a candidate's joint travel needs
+            them at 70% of the step bound).
+        coarsening: Screening uses ``K / coarsening`` waypoints and ``coarsening`` times the step.
+        screen_iterations: SQP iterations of each candidate at the coarse resolution.
+        keep: How many of the best screened candidates are refined.
+        iterations: SQP iterations of a refined candidate.
+        trust_region: The initial trust-region radius on each joint (rad or m); tau gets half.
+        mean_weight: Weight of the mean squared row error beside the largest one.
+        smooth_weight: Weight of the squared second differences of the rows (rad^-2).
+        goal_weight: Weight of the last row's squared pose error (relative to the largest).
+    """
+
+    waypoints: int = 100
+    coarsening: int = 4
+    screen_iterations: int = 8
+    keep: int = 2
+    iterations: int = 30
+    trust_region: float = 0.3
+    mean_weight: float = 0.3
+    smooth_weight: float = 0.1
+    goal_weight: float = 100.0
+
+    def __post_init__(self) -> None:
+        for name in ("waypoints", "coarsening", "keep"):
+            if getattr(self, name) < 1:
+                raise InvalidInputError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.screen_iterations < 0 or self.iterations < 0:
+            raise InvalidInputError("screen_iterations and iterations must be >= 0")
+        for name in ("trust_region", "mean_weight", "smooth_weight", "goal_weight"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0.0):
+                raise InvalidInputError(f"{name} must be a positive number, got {value!r}")
+
+
+# --- initial paths ----------------------------------------------------------------------------
+
+
+def initial_paths(
+    problem: PathProblem,
+    q_start: NDArray,
+    q_goals: Sequence[NDArray],
+    partial_rows: Sequence[NDArray] | NDArray | None,
+    track: Track | None,
+) -> list[NDArray]:
+    """Starting paths for :func:`optimize_path`, each (N_i, n) from ``q_start`` to a goal config.
+
+    1. The tracker's partial path (rows up to where the screw was blocked) continued by a joint
+       line to the goal configuration nearest its last row;
+    2. joint lines from ``q_start`` to each goal configuration (up to four);
+    3. the screw tracked *backwards* from each goal configuration (``track(q_goal, T_goal,
+       T_start)``, rows reversed), bridged from ``q_start`` by a joint line;
+    4. the forward partial path and each backward one, joined where they come closest in joint
+       space among the rows whose screw parameters overlap (or end to start if they do not).
+
+    Args:
+        problem: The path problem.
+        q_start: The start configuration (n,).
+        q_goals: Goal configurations inside the limits (e.g. from
+            :func:`sclerp_qp.ik.multistart.goal_configurations`), nearest first is best.
+        partial_rows: The tracker's rows from ``q_start``, or None.
+        track: The tracker, or None to skip 3 and 4.
+
+    Raises:
+        InvalidInputError: If there is no goal configuration.
+    """
+    if len(q_goals) == 0:
+        raise InvalidInputError("initial_paths needs at least one goal configuration")
+    q_start = np.asarray(q_start, dtype=float)
+    goals = [np.asarray(g, dtype=float) for g in q_goals[:4]]
+    partial = (
+        np.asarray(partial_rows, dtype=float) if partial_rows is not None else q_start[None]
+    ).reshape(-1, q_start.size)
+    if len(partial) == 0 or not np.array_equal(partial[0], q_start):
+        partial = np.vstack([q_start, partial])
+    step = problem.step
+    nearest = min(goals, key=lambda g: float(np.max(np.abs(g - partial[-1]) / step)))
+    paths = [np.vstack([partial, _joint_line(partial[-1], nearest, step)[1:]])]
+    paths += [_joint_line(q_start, g, step) for g in goals]
+    if track is None:
+        return paths
+    T_start = problem.motion.at(0.0)
+    tau_forward = _nearest_tau(problem, partial)
+    for g in goals:
+        back = np.asarray(track(g, problem.T_goal, T_start), dtype=float).reshape(-1, g.size)
+        if len(back) == 0:
+            continue
+        rev = back[::-1]
+        paths.append(np.vstack([_joint_line(q_start, rev[0], step), rev[1:]]))
+        if len(partial) > 1:
+            paths.append(_meet(partial, tau_forward, rev, _nearest_tau(problem, rev), step))
+    return paths
+
+
+def _meet(
+    forward: NDArray, tau_f: NDArray, backward: NDArray, tau_b: NDArray, step: NDArray
+) -> NDArray:
+    """``forward[:i+1]``, a joint line, ``backward[j:]``: the nearest pair with ``tau_f >= tau_b``."""
+    dist = np.max(np.abs(forward[:, None] - backward[None]) / step, axis=2)
+    overlap = tau_f[:, None] >= tau_b[None]
+    if np.any(overlap):
+        dist = np.where(overlap, dist, np.inf)
+        i, j = np.unravel_index(int(np.argmin(dist)), dist.shape)
+    else:
+        i, j = len(forward) - 1, 0
+    return np.vstack([forward[: i + 1], _joint_line(forward[i], backward[j], step)[1:-1], backward[j:]])
+
+
+def _joint_line(q_a: NDArray, q_b: NDArray, step: NDArray) -> NDArray:
+    """Rows on the joint-space line from ``q_a`` to ``q_b`` (both included), each within ``step``."""
+    k = max(1, math.ceil(float(np.max(np.abs(q_b - q_a) / step)) * (1.0 + 1e-9)))
+    return q_a + (q_b - q_a) * (np.arange(k + 1) / k)[:, None]
+
+
+def _nearest_tau(problem: PathProblem, rows: NDArray, samples: int = 101) -> NDArray:
+    """Each row's nearest screw parameter for the combined measure, on a grid (no refinement)."""
+    poses = _poses(problem.robot, rows)
+    taus = np.linspace(0.0, 1.0, samples)
+    path = problem.motion.at(taus)
+    d = np.linalg.norm(path[None, :, :3, 3] - poses[:, None, :3, 3], axis=2)
+    d += ORIENTATION_WEIGHT * _angle(np.swapaxes(path[None, :, :3, :3], 2, 3) @ poses[:, None, :3, :3])
+    return taus[np.argmin(d, axis=1)]
+
+
+# --- the optimiser ----------------------------------------------------------------------------
+
+
+def optimize_path(
+    problem: PathProblem,
+    q_start: ArrayLike,
+    initial: Sequence[NDArray],
+    options: OptimizerOptions | None = None,
+) -> OptimizedPath | None:
+    """Optimise the initial paths toward the screw; the best verified result, or None.
+
+    Each initial path (N_i, n), from ``q_start``, is resampled to K waypoints, screened by a few
+    SQP iterations at a coarse resolution, and the best ``options.keep`` are refined. Then each
+    refined path is finished: rows clipped into the limits; the last row polished onto ``T_goal``
+    (QP iterations within the limits and its step box; if that is not enough, up to 20 rows that
+    converge on the goal are appended); joint-line rows inserted wherever a step exceeds the
+    bound; the extra rows verified on every step (a violating step is subdivided; a candidate
+    that still violates is dropped). The best is the one that reaches the goal with the smallest
+    combined deviation (by FK); None if every candidate was dropped.
+
+    The goal is a penalty rather than a hard linearised equality because the equality, with the
+    trust region and the limits, can make a QP infeasible; the penalty keeps every QP feasible
+    (the current path always is) and lets the goal configuration slide along its self-motion.
+
+    Raises:
+        InvalidInputError: If there is no initial path, or one does not start at ``q_start``
+            or has the wrong width.
+    """
+    opts = options or OptimizerOptions()
+    q0 = np.asarray(q_start, dtype=float)
+    if len(initial) == 0:
+        raise InvalidInputError("optimize_path needs at least one initial path")
+    paths = []
+    for i, rows in enumerate(initial):
+        rows = np.asarray(rows, dtype=float)
+        if rows.ndim != 2 or rows.shape[1] != q0.size or not np.allclose(rows[0], q0, atol=1e-12):
+            raise InvalidInputError(
+                f"initial path {i} must be an (N, {q0.size}) array starting at q_start"
+            )
+        paths.append(np.clip(rows, problem.lower, problem.upper))
+    solves = 0
+    screened = []
+    for i, rows in enumerate(paths):
+        K = _waypoints(rows, problem.step, opts.waypoints)
+        Kc = max(4, math.ceil(K / opts.coarsening))
+        sqp = _Sqp(problem, q0, _resample(rows, Kc), opts, step_scale=K / Kc)
+        sqp.run(opts.screen_iterations)
+        solves += sqp.solves
+        screened.append((sqp.worst, i, K, sqp))
+    screened.sort(key=lambda s: s[0])
+    best: OptimizedPath | None = None
+    for _, i, K, coarse in screened[: opts.keep]:
+        fine = _Sqp(problem, q0, _upsample(coarse.rows_with_start, K), opts)
+        fine.run(opts.iterations)
+        solves += fine.solves
+        result = _finish(problem, q0, fine.best_rows, i)
+        if result is None:
+            continue
+        if best is None or (result.reached, -result.deviation) > (best.reached, -best.deviation):
+            best = result
+    return None if best is None else best._replace(qp_solves=solves)
+
+
+def _waypoints(rows: NDArray, step: NDArray, minimum: int) -> int:
+    """Rows K so that the path resampled to K rows moves at most 70% of ``step`` a row."""
+    length = float(np.sum(np.max(np.abs(np.diff(rows, axis=0)) / step, axis=1)))
+    return max(minimum, math.ceil(length / 0.7))
+
+
+def _resample(rows: NDArray, K: int) -> NDArray:
+    """K rows after ``rows[0]`` at equal steps of the step-normalised arc length, (K, n)."""
+    seg = np.max(np.abs(np.diff(rows, axis=0)), axis=1) if len(rows) > 1 else np.zeros(0)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] <= 0.0:
+        return np.repeat(rows[-1:], K, axis=0)
+    targets = np.linspace(0.0, s[-1], K + 1)[1:]
+    return np.stack([np.interp(targets, s, rows[:, j]) for j in range(rows.shape[1])], axis=1)
+
+
+def _upsample(rows: NDArray, K: int) -> NDArray:
+    """K rows after ``rows[0]`` by linear interpolation in the row index of ``rows``, (K, n)."""
+    x = np.linspace(0.0, 1.0, len(rows))
+    xs = np.linspace(0.0, 1.0, K + 1)[1:]
+    return np.stack([np.interp(xs, x, rows[:, j]) for j in range(rows.shape[1])], axis=1)
+
+
+class _Terms(NamedTuple):
+    """Every waypoint's error and its linearisation at the current iterate."""
+
+    e: NDArray  # (K, 6) world-frame error [p(tau) - p; log(R(tau) R^T)]
+    c: NDArray  # (K,) combined error |e_p| + w |e_w|
+    M: NDArray  # (K, 6, n + 1) d e / d [q_k, tau_k]
+    g: NDArray  # (K, n + 1) gradient of c_k (smoothed norms)
+
+
+_W = np.array([1.0, 1.0, 1.0, ORIENTATION_WEIGHT, ORIENTATION_WEIGHT, ORIENTATION_WEIGHT])
+_EPS_P, _EPS_W = 1e-6, 1e-5  # smoothing of the norms' gradients at zero (m, rad)
+_MIN_SCALE = 2e-5  # the smallest error scale the objective is normalised by (m)
+_STEP_MARGIN = 0.995  # the QP keeps each step this fraction of the bound (OSQP's tolerance)
+_VIOLATION = 10.0  # the exact penalty on an extra row's violation, per metre-equivalent
+
+_OSQP = {
+    "verbose": False,
+    "eps_abs": 1e-4,
+    "eps_rel": 1e-4,
+    "max_iter": 200,
+    "polishing": True,
+    "warm_starting": True,
+    "adaptive_rho": True,
+    "check_termination": 10,
+}
+
+
+_USABLE = ("solved", "solved inaccurate", "maximum iterations reached")
+"""OSQP outcomes whose iterate is a usable step (the ratio test judges it by FK anyway)."""
+
+
+class _Sqp:
+    """The sequential-QP state of one candidate path of K waypoints (q_start not counted).
+
+    Variables of the QP (the step ``delta`` from the iterate): one block ``[dq_k (n), dtau_k]``
+    per waypoint (the last ``dtau`` fixed at 0), then the epigraph ``t`` (m), then with extra rows
+    one slack per waypoint. The objective is scaled by the current largest error ``t_ref``.
+    """
+
+    def __init__(
+        self,
+        problem: PathProblem,
+        q_start: NDArray,
+        rows: NDArray,
+        opts: OptimizerOptions,
+        step_scale: float = 1.0,
+    ) -> None:
+        self.problem, self.opts, self.q_start = problem, opts, q_start
+        self.K, self.n = rows.shape
+        self.step = _STEP_MARGIN * step_scale * problem.step
+        self.Q = rows.copy()
+        self.tau = np.maximum.accumulate(_nearest_tau(problem, rows))
+        self.tau[-1] = 1.0
+        self.radius = opts.trust_region
+        self.solves = 0
+        self._solver: osqp.OSQP | None = None
+        self._shape: tuple | None = None
+        self.terms = self._terms(self.Q, self.tau)
+        self.worst = float(self.terms.c.max())
+        self.best_rows = self.rows_with_start
+        self._build_constant()
+
+    @property
+    def rows_with_start(self) -> NDArray:
+        return np.vstack([self.q_start, self.Q])
+
+    # -- the model ---------------------------------------------------------------------------
+
+    def _terms(self, Q: NDArray, tau: NDArray) -> _Terms:
+        K, n = Q.shape
+        T = np.empty((K, 4, 4))
+        J = np.empty((K, 6, n))
+        for k in range(K):
+            T[k], J[k] = self.problem.robot.kinematics(Q[k])
+        Tt = self.problem.motion.at(tau)
+        p, R = T[:, :3, 3], T[:, :3, :3]
+        Rt = Tt[:, :3, :3]
+        e = np.empty((K, 6))
+        e[:, :3] = Tt[:, :3, 3] - p
+        e[:, 3:] = _log(Rt @ np.swapaxes(R, 1, 2))
+        Jw = J[:, 3:]
+        Jp = J[:, :3] - np.cross(p[:, None, :], np.swapaxes(Jw, 1, 2)).swapaxes(1, 2)
+        xi = self.problem.motion.twist
+        M = np.empty((K, 6, n + 1))
+        M[:, :3, :n] = -Jp
+        M[:, :3, n] = Rt @ xi[3:]
+        Jl_inv = _left_jacobian_inverse(e[:, 3:])
+        M[:, 3:, :n] = -np.swapaxes(Jl_inv, 1, 2) @ Jw  # J_r^-1(phi) = J_l^-1(phi)^T
+        M[:, 3:, n] = (Jl_inv @ (Rt @ xi[:3])[:, :, None])[:, :, 0]
+        np_, nw = np.linalg.norm(e[:, :3], axis=1), np.linalg.norm(e[:, 3:], axis=1)
+        up = e[:, :3] / np.sqrt(np_**2 + _EPS_P**2)[:, None]
+        uw = e[:, 3:] / np.sqrt(nw**2 + _EPS_W**2)[:, None]
+        g = np.einsum("ki,kij->kj", up, M[:, :3]) + ORIENTATION_WEIGHT * np.einsum(
+            "ki,kij->kj", uw, M[:, 3:]
+        )
+        return _Terms(e, np_ + ORIENTATION_WEIGHT * nw, M, g)
+
+    def _weights(self, scale: float) -> NDArray:
+        """Per-waypoint weight of ``|W e_k|^2`` in the objective scaled by ``1 / scale``."""
+        a = np.full(self.K, self.opts.mean_weight / (self.K * scale**2))
+        a[-1] = self.opts.goal_weight / scale**2
+        return a
+
+    def _second_differences(self, Q: NDArray) -> NDArray:
+        full = np.vstack([self.q_start, Q])
+        return full[2:] - 2.0 * full[1:-1] + full[:-2]
+
+    def _merit(self, terms: _Terms, Q: NDArray, violation: float, scale: float) -> float:
+        We = terms.e * _W
+        return float(
+            terms.c.max() / scale
+            + 0.5 * np.sum(self._weights(scale) * np.sum(We**2, axis=1))
+            + 0.5 * self.opts.smooth_weight * np.sum(self._second_differences(Q) ** 2)
+            + _VIOLATION * violation / scale
+        )
+
+    # -- the QP's structure ------------------------------------------------------------------
+
+    def _build_constant(self) -> None:
+        K, n = self.K, self.n
+        b = n + 1
+        self.nv = K * b + 1  # + slacks when extra rows exist (set per iteration)
+        self.t_index = K * b
+        # P: a dense upper triangle per block, plus the smoothness couplings of each joint.
+        iu, ju = np.triu_indices(b)
+        blocks = np.arange(K)[:, None] * b
+        self._P_rows_bd = (blocks + iu[None]).ravel()
+        self._P_cols_bd = (blocks + ju[None]).ravel()
+        self._iu, self._ju = iu, ju
+        D = sp.diags([1.0, -2.0, 1.0], [0, 1, 2], shape=(K - 1, K + 1)).tocsc()[:, 1:]
+        if K < 2:
+            D = sp.csc_matrix((0, K))
+        S = sp.kron(D.T @ D, sp.eye(n)).tocoo()  # over the q's only, (K n) x (K n)
+        keep = S.row <= S.col
+        qi = lambda r: (r // n) * b + r % n  # noqa: E731
+        self._P_rows_s, self._P_cols_s = qi(S.row[keep]), qi(S.col[keep])
+        self._P_vals_s = self.opts.smooth_weight * S.data[keep]
+        self._D = D
+
+    def _qp(self, terms: _Terms, scale: float, G_rows: list | None):
+        """The QP data (P, q, A, and the bounds' constant part) at the current iterate."""
+        K, n = self.K, self.n
+        b = n + 1
+        nv = self.t_index + 1 + (K if G_rows is not None else 0)
+        a = self._weights(scale)
+        WM = terms.M * _W[None, :, None]
+        H = a[:, None, None] * np.einsum("kij,kil->kjl", WM, WM)
+        H[:, np.arange(n), np.arange(n)] += 1e-6
+        H[:, n, n] += 1e-6
+        H[-1, n, :] = H[-1, :, n] = 0.0
+        H[-1, n, n] = 1.0  # the last tau is fixed; keep P's pattern
+        P_vals = np.concatenate([H[:, self._iu, self._ju].ravel(), self._P_vals_s])
+        P_rows = np.concatenate([self._P_rows_bd, self._P_rows_s])
+        P_cols = np.concatenate([self._P_cols_bd, self._P_cols_s])
+        P = _csc(P_rows, P_cols, P_vals, nv)
+        lin = np.zeros(nv)
+        grad = a[:, None] * np.einsum("kij,ki->kj", WM, terms.e * _W)
+        # Smoothness: 0.5 s |D (Q + dQ) + d0|^2 with d0 the q_start column's part.
+        r0 = self._second_differences(self.Q)
+        gs = self.opts.smooth_weight * np.asarray(self._D.T @ r0)
+        grad[:, :n] += gs
+        grad[-1, n] = 0.0
+        lin[: K * b] = grad.ravel()
+        lin[self.t_index] = 1.0 / scale
+        # A: identity (boxes), steps, tau order, epigraph, extra rows.
+        rows, cols, vals = [np.arange(nv)], [np.arange(nv)], [np.ones(nv)]
+        qidx = (np.arange(K)[:, None] * b + np.arange(n)[None]).ravel()  # dq_k,j
+        r = nv
+        rows += [r + np.arange(K * n), r + np.arange(n, K * n)]
+        cols += [qidx, qidx[: -n] if K > 1 else qidx[:0]]
+        vals += [np.ones(K * n), -np.ones((K - 1) * n)]
+        self._row_step = r
+        r += K * n
+        tidx = np.arange(K) * b + n
+        rows += [r + np.arange(K - 1), r + np.arange(K - 1)]
+        cols += [tidx[1:], tidx[:-1]]
+        vals += [np.ones(K - 1), -np.ones(K - 1)]
+        self._row_tau = r
+        r += K - 1
+        blk = (np.arange(K)[:, None] * b + np.arange(b)[None]).ravel()
+        rows += [r + np.repeat(np.arange(K), b), r + np.arange(K)]
+        cols += [blk, np.full(K, self.t_index)]
+        vals += [terms.g.ravel(), -np.ones(K)]
+        self._row_epi = r
+        r += K
+        extra_l, extra_u = [], []
+        if G_rows is not None:
+            d = np.diff(self.rows_with_start, axis=0)
+            for k, (G, h) in enumerate(G_rows):
+                m = len(h)
+                if m == 0:
+                    continue
+                rr = r + np.repeat(np.arange(m), n)
+                cc = np.tile(np.arange(n), m) + k * b
+                rows.append(rr)
+                cols.append(cc)
+                vals.append(G.ravel())
+                if k > 0:
+                    rows.append(rr)
+                    cols.append(cc - b)
+                    vals.append(-G.ravel())
+                rows.append(r + np.arange(m))
+                cols.append(np.full(m, self.t_index + 1 + k))
+                vals.append(-np.ones(m))
+                extra_l.append(np.full(m, -np.inf))
+                extra_u.append(h - G @ d[k])
+                r += m
+        A = _csc(np.concatenate(rows), np.concatenate(cols), np.concatenate(vals), nv, r)
+        extra = (
+            (np.concatenate(extra_l), np.concatenate(extra_u)) if extra_l else (np.zeros(0),) * 2
+        )
+        return P, lin, A, nv, extra
+
+    def _bounds(self, terms: _Terms, radius: float, nv: int, extra) -> tuple[NDArray, NDArray]:
+        K, n = self.K, self.n
+        b = n + 1
+        pb = self.problem
+        lo = np.empty((K, b))
+        hi = np.empty((K, b))
+        lo[:, :n] = np.maximum(pb.lower - self.Q, -radius)
+        hi[:, :n] = np.minimum(pb.upper - self.Q, radius)
+        rt = 0.5 * radius
+        lo[:, n] = np.maximum(-self.tau, -rt)
+        hi[:, n] = np.minimum(1.0 - self.tau, rt)
+        lo[-1, n] = hi[-1, n] = 0.0
+        l_box = np.concatenate([lo.ravel(), [0.0], np.zeros(nv - self.t_index - 1)])
+        u_box = np.concatenate([hi.ravel(), [np.inf], np.full(nv - self.t_index - 1, np.inf)])
+        d = np.diff(self.rows_with_start, axis=0)
+        l_step = (-self.step - d).ravel()
+        u_step = (self.step - d).ravel()
+        l_tau = self.tau[:-1] - self.tau[1:]
+        u_tau = np.full(K - 1, np.inf)
+        l_epi = np.full(K, -np.inf)
+        u_epi = -terms.c
+        return (
+            np.concatenate([l_box, l_step, l_tau, l_epi, extra[0]]),
+            np.concatenate([u_box, u_step, u_tau, u_epi, extra[1]]),
+        )
+
+    # -- the iteration -----------------------------------------------------------------------
+
+    def _extra_rows(self, rows_with_start: NDArray) -> tuple[list | None, float]:
+        """Each step's extra rows (at the row before) and the sum of the steps' violations."""
+        fn = self.problem.row_constraints
+        if fn is None:
+            return None, 0.0
+        out, total = [], 0.0
+        d = np.diff(rows_with_start, axis=0)
+        for k in range(self.K):
+            got = fn(rows_with_start[k])
+            if got is None:
+                G, h = np.zeros((0, self.n)), np.zeros(0)
+            else:
+                G, h = np.atleast_2d(np.asarray(got[0], float)), np.asarray(got[1], float)
+                if len(h):
+                    total += max(0.0, float(np.max(G @ d[k] - h)))
+            out.append((G, h))
+        return out, total
+
+    def run(self, iterations: int) -> None:
+        """Up to ``iterations`` accepted or rejected trust-region steps."""
+        G_rows, violation = self._extra_rows(self.rows_with_start)
+        for _ in range(iterations):
+            scale = max(float(self.terms.c.max()), _MIN_SCALE)
+            merit = self._merit(self.terms, self.Q, violation, scale)
+            P, lin, A, nv, extra = self._qp(self.terms, scale, G_rows)
+            lin_full = lin.copy()
+            if G_rows is not None:
+                lin_full[self.t_index + 1 :] = _VIOLATION / scale
+            signature = (nv, A.shape, None if G_rows is None else tuple(len(h) for _, h in G_rows))
+            accepted = False
+            for attempt in range(4):
+                l, u = self._bounds(self.terms, self.radius, nv, extra)
+                x = self._solve(P, lin_full, A, l, u, signature, fresh=attempt == 0)
+                if x is None:
+                    self.radius *= 0.3
+                    continue
+                delta = x[: self.t_index].reshape(self.K, self.n + 1)
+                dQ, dtau = delta[:, : self.n], delta[:, self.n]
+                model = self._model(self.terms, dQ, dtau, scale, x, G_rows)
+                predicted = merit - model
+                if predicted <= 1e-6 * max(merit, 1.0):
+                    return  # converged: the model sees no decrease
+                Q = np.clip(self.Q + dQ, self.problem.lower, self.problem.upper)
+                tau = np.clip(self.tau + dtau, 0.0, 1.0)
+                tau = np.maximum.accumulate(tau)
+                tau[-1] = 1.0
+                terms = self._terms(Q, tau)
+                G_new, violation_new = self._extra_rows(np.vstack([self.q_start, Q]))
+                actual = merit - self._merit(terms, Q, violation_new, scale)
+                ratio = actual / predicted
+                if ratio > 0.1:
+                    self.Q, self.tau, self.terms = Q, tau, terms
+                    G_rows, violation = G_new, violation_new
+                    big = float(np.abs(dQ).max()) > 0.8 * self.radius
+                    if ratio > 0.75 and big:
+                        self.radius = min(2.0 * self.radius, 1.0)
+                    elif ratio < 0.25:
+                        self.radius *= 0.5
+                    accepted = True
+                    break
+                self.radius *= 0.3
+            if violation <= 1e-9 and float(self.terms.c.max()) <= self.worst:
+                self.worst = float(self.terms.c.max())
+                self.best_rows = self.rows_with_start
+            if not accepted or self.radius < 1e-6:
+                return
+
+    def _model(self, terms: _Terms, dQ, dtau, scale, x, G_rows) -> float:
+        delta = np.concatenate([dQ, dtau[:, None]], axis=1)
+        c_lin = terms.c + np.sum(terms.g * delta, axis=1)
+        e_lin = terms.e + np.einsum("kij,kj->ki", terms.M, delta)
+        r = self._second_differences(self.Q + dQ)
+        slack = 0.0
+        if G_rows is not None:
+            slack = float(np.sum(np.maximum(x[self.t_index + 1 :], 0.0)))
+        return float(
+            max(float(c_lin.max()), 0.0) / scale
+            + 0.5 * np.sum(self._weights(scale) * np.sum((e_lin * _W) ** 2, axis=1))
+            + 0.5 * self.opts.smooth_weight * np.sum(r**2)
+            + _VIOLATION * slack / scale
+        )
+
+    def _solve(self, P, lin, A, l, u, signature: tuple, fresh: bool) -> NDArray | None:
+        """Solve; set OSQP up only when the pattern changes, else update its data in place."""
+        self.solves += 1
+        if self._solver is None or signature != self._shape:
+            self._solver = osqp.OSQP()
+            self._solver.setup(P, lin, A, l, u, **_OSQP)
+            self._shape = signature
+        elif fresh:
+            self._solver.update(q=lin, l=l, u=u, Px=P.data, Ax=A.data)
+        else:  # a retry with a smaller trust region: only the bounds change, no refactoring
+            self._solver.update(l=l, u=u)
+        res = self._solver.solve(raise_error=False)
+        if res.info.status not in _USABLE or res.x is None:
+            return None
+        x = np.asarray(res.x)
+        return x if np.all(np.isfinite(x)) else None
+
+
+def _csc(rows: NDArray, cols: NDArray, vals: NDArray, n_cols: int, n_rows: int | None = None):
+    """A CSC matrix from COO triplets, duplicates summed, stored zeros kept (a fixed pattern)."""
+    n_rows = n_cols if n_rows is None else n_rows
+    key = cols.astype(np.int64) * n_rows + rows
+    uniq, inv = np.unique(key, return_inverse=True)
+    data = np.bincount(inv, weights=vals, minlength=len(uniq))
+    indices = (uniq % n_rows).astype(np.int32)
+    indptr = np.searchsorted(uniq // n_rows, np.arange(n_cols + 1)).astype(np.int32)
+    return sp.csc_matrix((data, indices, indptr), shape=(n_rows, n_cols))
+
+
+# --- finishing --------------------------------------------------------------------------------
+
+
+def _finish(
+    problem: PathProblem, q_start: NDArray, rows: NDArray, candidate: int
+) -> OptimizedPath | None:
+    """Clip, polish the goal, densify, verify the extra rows; the figures by FK."""
+    rows = np.clip(rows, problem.lower, problem.upper)
+    rows[0] = q_start
+    rows = _polish_goal(problem, rows)
+    rows = _densify(rows, problem.step)
+    rows = _verify_rows(problem, rows)
+    if rows is None:
+        return None
+    poses = _poses(problem.robot, rows)
+    T_start = problem.motion.at(0.0)
+    e = pose_error(poses[-1], problem.T_goal)
+    reached = bool(
+        np.linalg.norm(e[:3]) <= problem.position_tolerance
+        and np.linalg.norm(e[3:]) <= problem.orientation_tolerance
+    )
+    dev_p, dev_r = screw_deviation(poses, T_start, problem.T_goal)
+    dev = float(combined_deviations(poses, T_start, problem.T_goal, ORIENTATION_WEIGHT).max())
+    return OptimizedPath(rows, reached, dev, dev_p, dev_r, candidate, 0)
+
+
+_POLISH = QpWeights(position=1.0, orientation=0.5, damping=1e-8, posture=0.0)
+
+
+def _polish_goal(problem: PathProblem, rows: NDArray, max_rows: int = 20) -> NDArray:
+    """Drive the last row onto ``T_goal`` (a third of the tolerances) within its step box.
+
+    Up to 10 QP iterations move the last row inside the limits and within the step of the row
+    before it; if that does not reach, rows that converge on the goal are appended.
+    """
+    tol = (0.3 * problem.position_tolerance, 0.3 * problem.orientation_tolerance)
+    rows = rows.copy()
+    out = [rows]
+    anchor = rows[-2] if len(rows) > 1 else rows[-1]
+    q = rows[-1].copy()
+    for extra in range(max_rows + 1):
+        lo = np.maximum(problem.lower, anchor - problem.step)
+        hi = np.minimum(problem.upper, anchor + problem.step)
+        if extra == 0 and len(rows) == 1:
+            lo, hi = q, q
+        for _ in range(10):
+            T, J_s = problem.robot.kinematics(q)
+            e = pose_error(T, problem.T_goal)
+            if np.linalg.norm(e[:3]) <= tol[0] and np.linalg.norm(e[3:]) <= tol[1]:
+                break
+            dq = qp_step(point_jacobian(T, J_s), e, lo - q, hi - q, _POLISH, solver="daqp")
+            if dq is None or np.abs(dq).max() < 1e-14:
+                break
+            q = np.clip(q + dq, lo, hi)
+        if extra == 0:
+            rows[-1] = q
+        else:
+            out.append(q[None].copy())
+        T = problem.robot.kinematics(q)[0]
+        e = pose_error(T, problem.T_goal)
+        if np.linalg.norm(e[:3]) <= tol[0] and np.linalg.norm(e[3:]) <= tol[1]:
+            break
+        anchor = q.copy()
+    return np.vstack(out)
+
+
+def _densify(rows: NDArray, step: NDArray) -> NDArray:
+    """Insert joint-line rows wherever a step exceeds ``step`` (then every step is within it)."""
+    out = [rows[:1]]
+    for a, b in zip(rows[:-1], rows[1:], strict=True):
+        if np.all(np.abs(b - a) <= step):
+            out.append(b[None])
+        else:
+            out.append(_joint_line(a, b, step)[1:])
+    return np.vstack(out)
+
+
+def _verify_rows(problem: PathProblem, rows: NDArray, depth: int = 4) -> NDArray | None:
+    """Check ``G (q_k - q_{k-1}) <= h`` on every step exactly; subdivide a violating step.
+
+    Returns the rows (perhaps with inserted ones), or None if a step still violates its rows
+    after ``depth`` halvings.
+    """
+    fn = problem.row_constraints
+    if fn is None:
+        return rows
+    out = [rows[:1]]
+    for a, b in zip(rows[:-1], rows[1:], strict=True):
+        piece = _honour(fn, a, b, depth)
+        if piece is None:
+            return None
+        out.append(piece)
+    return np.vstack(out)
+
+
+def _honour(fn: RowConstraints, a: NDArray, b: NDArray, depth: int) -> NDArray | None:
+    got = fn(a)
+    if got is None or len(got[1]) == 0:
+        return b[None]
+    G, h = np.atleast_2d(np.asarray(got[0], float)), np.asarray(got[1], float)
+    if np.all(G @ (b - a) <= h + 1e-12):
+        return b[None]
+    if depth == 0:
+        return None
+    mid = 0.5 * (a + b)
+    first = _honour(fn, a, mid, depth - 1)
+    second = None if first is None else _honour(fn, mid, b, depth - 1)
+    return None if second is None else np.vstack([first, second])
+
+
+# --- helpers ----------------------------------------------------------------------------------
+
+
+def _poses(robot: Kinematic, rows: NDArray) -> NDArray:
+    return np.stack([robot.kinematics(q)[0] for q in rows])
+
+
+def _angle(R: NDArray) -> NDArray:
+    tr = np.trace(R, axis1=-2, axis2=-1)
+    skew = np.stack(
+        [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]],
+        axis=-1,
+    )
+    return np.arctan2(0.5 * np.linalg.norm(skew, axis=-1), 0.5 * (tr - 1.0))
+
+
+def _log(R: NDArray) -> NDArray:
+    """Rotation vectors of ``R`` (K, 3, 3), exact near pi (rows there go through so3)."""
+    w = np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], 1)
+    s = 0.5 * np.linalg.norm(w, axis=1)
+    c = np.clip(0.5 * (np.trace(R, axis1=1, axis2=2) - 1.0), -1.0, 1.0)
+    theta = np.arctan2(s, c)
+    factor = np.where(theta < 1e-9, 0.5, theta / (2.0 * np.maximum(s, 1e-300)))
+    out = factor[:, None] * w
+    for k in np.flatnonzero(np.pi - theta <= 1e-4):
+        out[k] = rotation_vector(R[k])
+    return out
+
+
+def _left_jacobian_inverse(phi: NDArray) -> NDArray:
+    """``J_l^-1(phi) = I - [phi]/2 + (1/θ² - (1 + cos θ)/(2 θ sin θ)) [phi]²``, (K, 3, 3)."""
+    theta = np.linalg.norm(phi, axis=1)
+    small = theta < 1e-4
+    th = np.where(small, 1.0, theta)
+    coef = np.where(
+        small,
+        1.0 / 12.0 + theta**2 / 720.0,
+        1.0 / th**2 - (1.0 + np.cos(th)) / (2.0 * th * np.sin(np.minimum(th, np.pi - 1e-9))),
+    )
+    P = np.zeros((len(phi), 3, 3))
+    P[:, 0, 1], P[:, 0, 2], P[:, 1, 2] = -phi[:, 2], phi[:, 1], -phi[:, 0]
+    P[:, 1, 0], P[:, 2, 0], P[:, 2, 1] = phi[:, 2], -phi[:, 1], phi[:, 0]
+    return np.eye(3) + -0.5 * P + coef[:, None, None] * (P @ P)
