@@ -32,6 +32,7 @@ Several initial paths (:func:`initial_paths`) are screened cheaply at a quarter 
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -54,7 +55,7 @@ ORIENTATION_WEIGHT = 0.1
 """Metres of deviation one radian of orientation deviation counts as (m/rad)."""
 
 RowConstraints = Callable[[NDArray], "tuple[NDArray, NDArray] | None"]
-"""``row_constraints(q) -> (G, h) | None``: rows ``G dq <= h`` on the displacement ``dq`` from ``q``."""
+"""``row_constraints(q) -> (G, h) | None``: rows ``G dq <= h`` on the displacement from ``q``."""
 
 Track = Callable[[NDArray, NDArray, NDArray], Sequence[NDArray]]
 """``track(q0, T_from, T_to) -> rows``: follow ``sclerp(T_from, T_to, tau)`` from ``q0``; the rows
@@ -254,7 +255,7 @@ def initial_paths(
 def _meet(
     forward: NDArray, tau_f: NDArray, backward: NDArray, tau_b: NDArray, step: NDArray
 ) -> NDArray:
-    """``forward[:i+1]``, a joint line, ``backward[j:]``: the nearest pair with ``tau_f >= tau_b``."""
+    """``forward[:i+1]``, a joint line, ``backward[j:]``; rows i, j nearest with tau_f >= tau_b."""
     dist = np.max(np.abs(forward[:, None] - backward[None]) / step, axis=2)
     overlap = tau_f[:, None] >= tau_b[None]
     if np.any(overlap):
@@ -262,12 +263,14 @@ def _meet(
         i, j = np.unravel_index(int(np.argmin(dist)), dist.shape)
     else:
         i, j = len(forward) - 1, 0
-    return np.vstack([forward[: i + 1], _joint_line(forward[i], backward[j], step)[1:-1], backward[j:]])
+    return np.vstack(
+        [forward[: i + 1], _joint_line(forward[i], backward[j], step)[1:-1], backward[j:]]
+    )
 
 
 def _joint_line(q_a: NDArray, q_b: NDArray, step: NDArray) -> NDArray:
-    """Rows on the joint-space line from ``q_a`` to ``q_b`` (both included), each within ``step``."""
-    k = max(1, math.ceil(float(np.max(np.abs(q_b - q_a) / step)) * (1.0 + 1e-9)))
+    """Rows on the joint-space line from ``q_a`` to ``q_b`` (both ends), each step within step."""
+    k = max(1, math.ceil(float(np.max(np.abs(q_b - q_a) / step))))
     return q_a + (q_b - q_a) * (np.arange(k + 1) / k)[:, None]
 
 
@@ -277,7 +280,9 @@ def _nearest_tau(problem: PathProblem, rows: NDArray, samples: int = 101) -> NDA
     taus = np.linspace(0.0, 1.0, samples)
     path = problem.motion.at(taus)
     d = np.linalg.norm(path[None, :, :3, 3] - poses[:, None, :3, 3], axis=2)
-    d += ORIENTATION_WEIGHT * _angle(np.swapaxes(path[None, :, :3, :3], 2, 3) @ poses[:, None, :3, :3])
+    d += ORIENTATION_WEIGHT * _angle(
+        np.swapaxes(path[None, :, :3, :3], 2, 3) @ poses[:, None, :3, :3]
+    )
     return taus[np.argmin(d, axis=1)]
 
 
@@ -403,7 +408,9 @@ class _Sqp:
 
     Variables of the QP (the step ``delta`` from the iterate): one block ``[dq_k (n), dtau_k]``
     per waypoint (the last ``dtau`` fixed at 0), then the epigraph ``t`` (m), then with extra rows
-    one slack per waypoint. The objective is scaled by the current largest error ``t_ref``.
+    one slack per waypoint. The objective, in metres, is ``t`` plus the mean term (weights
+    relative to the current largest error), the smoothness term and, with extra rows, the exact
+    penalty of their slacks; the merit of the ratio test is the same with the true errors.
     """
 
     def __init__(
@@ -465,9 +472,9 @@ class _Sqp:
         return _Terms(e, np_ + ORIENTATION_WEIGHT * nw, M, g)
 
     def _weights(self, scale: float) -> NDArray:
-        """Per-waypoint weight of ``|W e_k|^2`` in the objective scaled by ``1 / scale``."""
-        a = np.full(self.K, self.opts.mean_weight / (self.K * scale**2))
-        a[-1] = self.opts.goal_weight / scale**2
+        """Per-waypoint weight of ``|W e_k|^2`` (1/m): relative to the error scale."""
+        a = np.full(self.K, self.opts.mean_weight / (self.K * scale))
+        a[-1] = self.opts.goal_weight / scale
         return a
 
     def _second_differences(self, Q: NDArray) -> NDArray:
@@ -477,10 +484,10 @@ class _Sqp:
     def _merit(self, terms: _Terms, Q: NDArray, violation: float, scale: float) -> float:
         We = terms.e * _W
         return float(
-            terms.c.max() / scale
+            terms.c.max()
             + 0.5 * np.sum(self._weights(scale) * np.sum(We**2, axis=1))
-            + 0.5 * self.opts.smooth_weight * np.sum(self._second_differences(Q) ** 2)
-            + _VIOLATION * violation / scale
+            + 0.5 * self.opts.smooth_weight * scale * np.sum(self._second_differences(Q) ** 2)
+            + _VIOLATION * violation
         )
 
     # -- the QP's structure ------------------------------------------------------------------
@@ -488,7 +495,6 @@ class _Sqp:
     def _build_constant(self) -> None:
         K, n = self.K, self.n
         b = n + 1
-        self.nv = K * b + 1  # + slacks when extra rows exist (set per iteration)
         self.t_index = K * b
         # P: a dense upper triangle per block, plus the smoothness couplings of each joint.
         iu, ju = np.triu_indices(b)
@@ -514,11 +520,11 @@ class _Sqp:
         a = self._weights(scale)
         WM = terms.M * _W[None, :, None]
         H = a[:, None, None] * np.einsum("kij,kil->kjl", WM, WM)
-        H[:, np.arange(n), np.arange(n)] += 1e-6
-        H[:, n, n] += 1e-6
+        H[:, np.arange(n), np.arange(n)] += 1e-4 * a[0]
+        H[:, n, n] += 1e-4 * a[0]
         H[-1, n, :] = H[-1, :, n] = 0.0
         H[-1, n, n] = 1.0  # the last tau is fixed; keep P's pattern
-        P_vals = np.concatenate([H[:, self._iu, self._ju].ravel(), self._P_vals_s])
+        P_vals = np.concatenate([H[:, self._iu, self._ju].ravel(), scale * self._P_vals_s])
         P_rows = np.concatenate([self._P_rows_bd, self._P_rows_s])
         P_cols = np.concatenate([self._P_cols_bd, self._P_cols_s])
         P = _csc(P_rows, P_cols, P_vals, nv)
@@ -526,31 +532,28 @@ class _Sqp:
         grad = a[:, None] * np.einsum("kij,ki->kj", WM, terms.e * _W)
         # Smoothness: 0.5 s |D (Q + dQ) + d0|^2 with d0 the q_start column's part.
         r0 = self._second_differences(self.Q)
-        gs = self.opts.smooth_weight * np.asarray(self._D.T @ r0)
+        gs = self.opts.smooth_weight * scale * np.asarray(self._D.T @ r0)
         grad[:, :n] += gs
         grad[-1, n] = 0.0
         lin[: K * b] = grad.ravel()
-        lin[self.t_index] = 1.0 / scale
+        lin[self.t_index] = 1.0
         # A: identity (boxes), steps, tau order, epigraph, extra rows.
         rows, cols, vals = [np.arange(nv)], [np.arange(nv)], [np.ones(nv)]
         qidx = (np.arange(K)[:, None] * b + np.arange(n)[None]).ravel()  # dq_k,j
         r = nv
         rows += [r + np.arange(K * n), r + np.arange(n, K * n)]
-        cols += [qidx, qidx[: -n] if K > 1 else qidx[:0]]
+        cols += [qidx, qidx[:-n] if K > 1 else qidx[:0]]
         vals += [np.ones(K * n), -np.ones((K - 1) * n)]
-        self._row_step = r
         r += K * n
         tidx = np.arange(K) * b + n
         rows += [r + np.arange(K - 1), r + np.arange(K - 1)]
         cols += [tidx[1:], tidx[:-1]]
         vals += [np.ones(K - 1), -np.ones(K - 1)]
-        self._row_tau = r
         r += K - 1
         blk = (np.arange(K)[:, None] * b + np.arange(b)[None]).ravel()
         rows += [r + np.repeat(np.arange(K), b), r + np.arange(K)]
         cols += [blk, np.full(K, self.t_index)]
         vals += [terms.g.ravel(), -np.ones(K)]
-        self._row_epi = r
         r += K
         extra_l, extra_u = [], []
         if G_rows is not None:
@@ -635,12 +638,12 @@ class _Sqp:
             P, lin, A, nv, extra = self._qp(self.terms, scale, G_rows)
             lin_full = lin.copy()
             if G_rows is not None:
-                lin_full[self.t_index + 1 :] = _VIOLATION / scale
+                lin_full[self.t_index + 1 :] = _VIOLATION
             signature = (nv, A.shape, None if G_rows is None else tuple(len(h) for _, h in G_rows))
             accepted = False
             for attempt in range(4):
-                l, u = self._bounds(self.terms, self.radius, nv, extra)
-                x = self._solve(P, lin_full, A, l, u, signature, fresh=attempt == 0)
+                lo, hi = self._bounds(self.terms, self.radius, nv, extra)
+                x = self._solve(P, lin_full, A, lo, hi, signature, fresh=attempt == 0)
                 if x is None:
                     self.radius *= 0.3
                     continue
@@ -648,7 +651,7 @@ class _Sqp:
                 dQ, dtau = delta[:, : self.n], delta[:, self.n]
                 model = self._model(self.terms, dQ, dtau, scale, x, G_rows)
                 predicted = merit - model
-                if predicted <= 1e-6 * max(merit, 1.0):
+                if predicted <= 1e-4 * merit:
                     return  # converged: the model sees no decrease
                 Q = np.clip(self.Q + dQ, self.problem.lower, self.problem.upper)
                 tau = np.clip(self.tau + dtau, 0.0, 1.0)
@@ -684,23 +687,23 @@ class _Sqp:
         if G_rows is not None:
             slack = float(np.sum(np.maximum(x[self.t_index + 1 :], 0.0)))
         return float(
-            max(float(c_lin.max()), 0.0) / scale
+            max(float(c_lin.max()), 0.0)
             + 0.5 * np.sum(self._weights(scale) * np.sum((e_lin * _W) ** 2, axis=1))
-            + 0.5 * self.opts.smooth_weight * np.sum(r**2)
-            + _VIOLATION * slack / scale
+            + 0.5 * self.opts.smooth_weight * scale * np.sum(r**2)
+            + _VIOLATION * slack
         )
 
-    def _solve(self, P, lin, A, l, u, signature: tuple, fresh: bool) -> NDArray | None:
+    def _solve(self, P, lin, A, lo, hi, signature: tuple, fresh: bool) -> NDArray | None:
         """Solve; set OSQP up only when the pattern changes, else update its data in place."""
         self.solves += 1
         if self._solver is None or signature != self._shape:
             self._solver = osqp.OSQP()
-            self._solver.setup(P, lin, A, l, u, **_OSQP)
+            self._solver.setup(P, lin, A, lo, hi, **_OSQP)
             self._shape = signature
         elif fresh:
-            self._solver.update(q=lin, l=l, u=u, Px=P.data, Ax=A.data)
+            self._solver.update(q=lin, l=lo, u=hi, Px=P.data, Ax=A.data)
         else:  # a retry with a smaller trust region: only the bounds change, no refactoring
-            self._solver.update(l=l, u=u)
+            self._solver.update(l=lo, u=hi)
         res = self._solver.solve(raise_error=False)
         if res.info.status not in _USABLE or res.x is None:
             return None
@@ -788,7 +791,7 @@ def _polish_goal(problem: PathProblem, rows: NDArray, max_rows: int = 20) -> NDA
 def _densify(rows: NDArray, step: NDArray) -> NDArray:
     """Insert joint-line rows wherever a step exceeds ``step`` (then every step is within it)."""
     out = [rows[:1]]
-    for a, b in zip(rows[:-1], rows[1:], strict=True):
+    for a, b in itertools.pairwise(rows):
         if np.all(np.abs(b - a) <= step):
             out.append(b[None])
         else:
@@ -806,7 +809,7 @@ def _verify_rows(problem: PathProblem, rows: NDArray, depth: int = 4) -> NDArray
     if fn is None:
         return rows
     out = [rows[:1]]
-    for a, b in zip(rows[:-1], rows[1:], strict=True):
+    for a, b in itertools.pairwise(rows):
         piece = _honour(fn, a, b, depth)
         if piece is None:
             return None
