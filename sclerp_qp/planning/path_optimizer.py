@@ -21,10 +21,14 @@ Each iteration is one Gauss-Newton QP of the whole path (a sequential QP): the p
 ``e_k = [p(tau_k) - p_k; log(R(tau_k) R_k^T)]`` (world frame) is linearised in ``q_k`` (the point
 Jacobian and the inverse right Jacobian of SO(3)) and in ``tau_k`` (``dT/dtau = T(tau) [xi]`` with
 the screw's constant body twist ``xi``); the largest ``c_k`` becomes an epigraph variable ``t`` with
-one linearised row per waypoint; a trust region on ``q`` and ``tau`` keeps the model honest (the
-step is accepted by the ratio of actual to predicted decrease). The QP is sparse and banded (one
+one linearised row per waypoint, and the rows' norm curvature weighted by the epigraph rows'
+multipliers of the previous QP (the Lagrangian's Hessian of the minimax) enters the objective; a
+trust region on ``q`` and ``tau`` keeps the model honest (the step is accepted by the ratio of
+actual to predicted decrease of the merit, recomputed by FK). The QP is sparse and banded (one
 ``(n+1)``-block a waypoint, coupled to its neighbours by the step and smoothness rows); OSQP solves
-it with the problem set up once per candidate and its data updated in place, warm-started.
+it, set up once per candidate with its data updated in place (a retry with a smaller trust region
+changes only the bounds, so OSQP does not refactor), warm-started, to a moderate accuracy: the
+ratio test judges every step, so an inexact QP solution costs a retry, not a wrong path.
 
 Several initial paths (:func:`initial_paths`) are screened cheaply at a quarter of the waypoints
 (and four times the step bound), and the best are refined at full resolution.
@@ -274,8 +278,8 @@ def _joint_line(q_a: NDArray, q_b: NDArray, step: NDArray) -> NDArray:
     return q_a + (q_b - q_a) * (np.arange(k + 1) / k)[:, None]
 
 
-def _nearest_tau(problem: PathProblem, rows: NDArray, samples: int = 101) -> NDArray:
-    """Each row's nearest screw parameter for the combined measure, on a grid (no refinement)."""
+def _distances(problem: PathProblem, rows: NDArray, samples: int) -> tuple[NDArray, NDArray]:
+    """The combined distance of each row's pose to the screw at ``samples`` taus, (N, samples)."""
     poses = _poses(problem.robot, rows)
     taus = np.linspace(0.0, 1.0, samples)
     path = problem.motion.at(taus)
@@ -283,7 +287,38 @@ def _nearest_tau(problem: PathProblem, rows: NDArray, samples: int = 101) -> NDA
     d += ORIENTATION_WEIGHT * _angle(
         np.swapaxes(path[None, :, :3, :3], 2, 3) @ poses[:, None, :3, :3]
     )
+    return taus, d
+
+
+def _nearest_tau(problem: PathProblem, rows: NDArray, samples: int = 101) -> NDArray:
+    """Each row's nearest screw parameter for the combined measure, on a grid (no refinement)."""
+    taus, d = _distances(problem, rows, samples)
     return taus[np.argmin(d, axis=1)]
+
+
+def _monotone_tau(problem: PathProblem, rows: NDArray, samples: int = 101) -> NDArray:
+    """The non-decreasing taus of ``rows`` (the last at 1) with the least sum of squared distances.
+
+    A dynamic programme over a tau grid: ``cost[k, g] = d[k, g]^2 + min_{g' <= g} cost[k-1, g']``.
+    (The rows' own nearest taus, made monotone by a running maximum, can put every row after an
+    early visit near the goal at the goal's end of the screw.)
+    """
+    taus, d = _distances(problem, rows, samples)
+    K, G = d.shape
+    cost = d**2
+    choice = np.zeros((K, G), dtype=int)
+    index = np.arange(G)
+    for k in range(1, K):
+        prev = cost[k - 1]
+        best = np.minimum.accumulate(prev)
+        choice[k] = np.maximum.accumulate(np.where(prev == best, index, 0))
+        cost[k] += best
+    g = G - 1
+    out = np.empty(K)
+    for k in range(K - 1, -1, -1):
+        out[k] = taus[g]
+        g = choice[k, g]
+    return out
 
 
 # --- the optimiser ----------------------------------------------------------------------------
@@ -338,10 +373,10 @@ def optimize_path(
     screened.sort(key=lambda s: s[0])
     best: OptimizedPath | None = None
     for _, i, K, coarse in screened[: opts.keep]:
-        fine = _Sqp(problem, q0, _upsample(coarse.rows_with_start, K), opts)
+        fine = _Sqp(problem, q0, _upsample(coarse.best_rows, K), opts)
         fine.run(opts.iterations)
         solves += fine.solves
-        result = _finish(problem, q0, fine.best_rows, i)
+        result = _finish(problem, q0, fine.best_rows, i, paths[i][-1])
         if result is None:
             continue
         if best is None or (result.reached, -result.deviation) > (best.reached, -best.deviation):
@@ -379,6 +414,7 @@ class _Terms(NamedTuple):
     c: NDArray  # (K,) combined error |e_p| + w |e_w|
     M: NDArray  # (K, 6, n + 1) d e / d [q_k, tau_k]
     g: NDArray  # (K, n + 1) gradient of c_k (smoothed norms)
+    C: NDArray  # (K, n + 1, n + 1) Gauss-Newton curvature of c_k (PSD)
 
 
 _W = np.array([1.0, 1.0, 1.0, ORIENTATION_WEIGHT, ORIENTATION_WEIGHT, ORIENTATION_WEIGHT])
@@ -425,9 +461,10 @@ class _Sqp:
         self.K, self.n = rows.shape
         self.step = _STEP_MARGIN * step_scale * problem.step
         self.Q = rows.copy()
-        self.tau = np.maximum.accumulate(_nearest_tau(problem, rows))
+        self.tau = _monotone_tau(problem, rows)
         self.tau[-1] = 1.0
         self.radius = opts.trust_region
+        self.lam = np.zeros(self.K)  # multipliers of the epigraph rows (sum 1 once solved)
         self.solves = 0
         self._solver: osqp.OSQP | None = None
         self._shape: tuple | None = None
@@ -463,13 +500,19 @@ class _Sqp:
         Jl_inv = _left_jacobian_inverse(e[:, 3:])
         M[:, 3:, :n] = -np.swapaxes(Jl_inv, 1, 2) @ Jw  # J_r^-1(phi) = J_l^-1(phi)^T
         M[:, 3:, n] = (Jl_inv @ (Rt @ xi[:3])[:, :, None])[:, :, 0]
-        np_, nw = np.linalg.norm(e[:, :3], axis=1), np.linalg.norm(e[:, 3:], axis=1)
-        up = e[:, :3] / np.sqrt(np_**2 + _EPS_P**2)[:, None]
-        uw = e[:, 3:] / np.sqrt(nw**2 + _EPS_W**2)[:, None]
-        g = np.einsum("ki,kij->kj", up, M[:, :3]) + ORIENTATION_WEIGHT * np.einsum(
-            "ki,kij->kj", uw, M[:, 3:]
-        )
-        return _Terms(e, np_ + ORIENTATION_WEIGHT * nw, M, g)
+        c = np.linalg.norm(e[:, :3], axis=1)
+        c += ORIENTATION_WEIGHT * np.linalg.norm(e[:, 3:], axis=1)
+        g = np.zeros((K, n + 1))
+        C = np.zeros((K, n + 1, n + 1))
+        for part, eps, w in ((slice(0, 3), _EPS_P, 1.0), (slice(3, 6), _EPS_W, ORIENTATION_WEIGHT)):
+            # |e + M d| ~ |e| + u.M d + 0.5 d' M' (I - u u') M d / |e|, u = e / |e|
+            ep, Mp = e[:, part], M[:, part]
+            rho = np.sqrt(np.sum(ep**2, axis=1) + eps**2)
+            uM = np.einsum("ki,kij->kj", ep / rho[:, None], Mp)
+            g += w * uM
+            MM = np.einsum("kij,kil->kjl", Mp, Mp)
+            C += (w / rho)[:, None, None] * (MM - uM[:, :, None] * uM[:, None, :])
+        return _Terms(e, c, M, g, C)
 
     def _weights(self, scale: float) -> NDArray:
         """Per-waypoint weight of ``|W e_k|^2`` (1/m): relative to the error scale."""
@@ -520,6 +563,7 @@ class _Sqp:
         a = self._weights(scale)
         WM = terms.M * _W[None, :, None]
         H = a[:, None, None] * np.einsum("kij,kil->kjl", WM, WM)
+        H += self.lam[:, None, None] * terms.C  # the Lagrangian's curvature of the largest rows
         H[:, np.arange(n), np.arange(n)] += 1e-4 * a[0]
         H[:, n, n] += 1e-4 * a[0]
         H[-1, n, :] = H[-1, :, n] = 0.0
@@ -663,6 +707,8 @@ class _Sqp:
                 ratio = actual / predicted
                 if ratio > 0.1:
                     self.Q, self.tau, self.terms = Q, tau, terms
+                    epi = nv + self.K * self.n + self.K - 1
+                    self.lam = np.maximum(self._duals[epi : epi + self.K], 0.0)
                     G_rows, violation = G_new, violation_new
                     big = float(np.abs(dQ).max()) > 0.8 * self.radius
                     if ratio > 0.75 and big:
@@ -688,6 +734,7 @@ class _Sqp:
             slack = float(np.sum(np.maximum(x[self.t_index + 1 :], 0.0)))
         return float(
             max(float(c_lin.max()), 0.0)
+            + 0.5 * float(np.einsum("k,kj,kjl,kl->", self.lam, delta, terms.C, delta))
             + 0.5 * np.sum(self._weights(scale) * np.sum((e_lin * _W) ** 2, axis=1))
             + 0.5 * self.opts.smooth_weight * scale * np.sum(r**2)
             + _VIOLATION * slack
@@ -708,7 +755,10 @@ class _Sqp:
         if res.info.status not in _USABLE or res.x is None:
             return None
         x = np.asarray(res.x)
-        return x if np.all(np.isfinite(x)) else None
+        if not np.all(np.isfinite(x)):
+            return None
+        self._duals = np.asarray(res.y)
+        return x
 
 
 def _csc(rows: NDArray, cols: NDArray, vals: NDArray, n_cols: int, n_rows: int | None = None):
@@ -726,26 +776,37 @@ def _csc(rows: NDArray, cols: NDArray, vals: NDArray, n_cols: int, n_rows: int |
 
 
 def _finish(
-    problem: PathProblem, q_start: NDArray, rows: NDArray, candidate: int
+    problem: PathProblem, q_start: NDArray, rows: NDArray, candidate: int, q_goal: NDArray
 ) -> OptimizedPath | None:
-    """Clip, polish the goal, densify, verify the extra rows; the figures by FK."""
+    """Clip, polish the goal, densify, verify the extra rows; the figures by FK.
+
+    If the polish does not reach the goal, a joint line to ``q_goal`` (the candidate's own last
+    row before optimisation) follows, when that configuration reaches it.
+    """
     rows = np.clip(rows, problem.lower, problem.upper)
     rows[0] = q_start
     rows = _polish_goal(problem, rows)
+    if not _reaches(problem, rows[-1]) and _reaches(problem, q_goal):
+        rows = np.vstack([rows, np.clip(q_goal, problem.lower, problem.upper)])
     rows = _densify(rows, problem.step)
     rows = _verify_rows(problem, rows)
     if rows is None:
         return None
     poses = _poses(problem.robot, rows)
     T_start = problem.motion.at(0.0)
-    e = pose_error(poses[-1], problem.T_goal)
-    reached = bool(
-        np.linalg.norm(e[:3]) <= problem.position_tolerance
-        and np.linalg.norm(e[3:]) <= problem.orientation_tolerance
-    )
+    reached = _reaches(problem, rows[-1])
     dev_p, dev_r = screw_deviation(poses, T_start, problem.T_goal)
     dev = float(combined_deviations(poses, T_start, problem.T_goal, ORIENTATION_WEIGHT).max())
     return OptimizedPath(rows, reached, dev, dev_p, dev_r, candidate, 0)
+
+
+def _reaches(problem: PathProblem, q: NDArray) -> bool:
+    """True if ``T_world_ee(q)`` is within both tolerances of ``T_goal``."""
+    e = pose_error(problem.robot.kinematics(q)[0], problem.T_goal)
+    return bool(
+        np.linalg.norm(e[:3]) <= problem.position_tolerance
+        and np.linalg.norm(e[3:]) <= problem.orientation_tolerance
+    )
 
 
 _POLISH = QpWeights(position=1.0, orientation=0.5, damping=1e-8, posture=0.0)

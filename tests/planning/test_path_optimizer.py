@@ -138,6 +138,10 @@ def test_the_linearisation_matches_finite_differences():
     rows = po._joint_line(case.q_start, case.q_goal, problem.step)
     sqp = po._Sqp(problem, case.q_start, po._resample(rows, 12), po.OptimizerOptions(), 3.0)
     terms = sqp.terms
+    for k in range(12):  # each row's error against its own tau, recomputed by FK
+        e = pose_error(robot.fk(sqp.Q[k]), problem.motion.at(sqp.tau[k]))
+        assert np.allclose(terms.e[k], e, atol=1e-12)
+        assert terms.c[k] == pytest.approx(np.linalg.norm(e[:3]) + 0.1 * np.linalg.norm(e[3:]))
     delta = np.random.default_rng(1).normal(size=(12, robot.n + 1)) * 1e-6
     delta[-1, -1] = 0.0
     moved = sqp._terms(sqp.Q + delta[:, :-1], sqp.tau + delta[:, -1])
