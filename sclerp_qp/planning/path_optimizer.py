@@ -170,9 +170,12 @@ class OptimizerOptions:
         keep: How many of the best screened candidates are refined.
         iterations: SQP iterations of a refined candidate.
         trust_region: The initial trust-region radius on each joint (rad or m); tau gets half.
-        mean_weight: Weight of the mean squared row error beside the largest one.
-        smooth_weight: Weight of the squared second differences of the rows (rad^-2).
-        goal_weight: Weight of the last row's squared pose error (relative to the largest).
+        mean_weight: Weight of the mean squared row error beside the largest one (the weight of
+            ``|W e_k|^2`` is ``mean_weight / (K s)``, s the current largest error).
+        smooth_weight: Weight of the squared second differences of the rows, times ``s``
+            (m/rad^2 per metre of error), so that it stays small beside the deviation.
+        goal_weight: Weight of the last row's squared pose error, over ``s``; the polish of
+            :func:`optimize_path` closes what is left.
     """
 
     waypoints: int = 100
@@ -211,7 +214,9 @@ def initial_paths(
 
     1. The tracker's partial path (rows up to where the screw was blocked) continued by a joint
        line to the goal configuration nearest its last row;
-    2. joint lines from ``q_start`` to each goal configuration (up to four);
+    2. joint lines from ``q_start`` to each goal configuration (up to four), and for the first
+       two, the screw followed as a soft task beside a posture on that line (a light and a
+       heavy posture weight, as the planner's ``blend`` repair does);
     3. the screw tracked *backwards* from each goal configuration (``track(q_goal, T_goal,
        T_start)``, rows reversed), bridged from ``q_start`` by a joint line;
     4. the forward partial path and each backward one, joined where they come closest in joint
@@ -241,6 +246,7 @@ def initial_paths(
     nearest = min(goals, key=lambda g: float(np.max(np.abs(g - partial[-1]) / step)))
     paths = [np.vstack([partial, _joint_line(partial[-1], nearest, step)[1:]])]
     paths += [_joint_line(q_start, g, step) for g in goals]
+    paths += [_posture_path(problem, q_start, g, w) for g in goals[:2] for w in _POSTURE_WEIGHTS]
     if track is None:
         return paths
     T_start = problem.motion.at(0.0)
@@ -254,6 +260,42 @@ def initial_paths(
         if len(partial) > 1:
             paths.append(_meet(partial, tau_forward, rev, _nearest_tau(problem, rev), step))
     return paths
+
+
+_POSTURE_WEIGHTS = (0.01, 1.0)
+
+
+def _posture_path(problem: PathProblem, q_start: NDArray, q_goal: NDArray, weight: float):
+    """Rows that follow the screw as a soft task beside a posture on the joint line to ``q_goal``.
+
+    Row i targets ``T(i/k)`` and the posture ``q_start + (i/k)(q_goal - q_start)`` with cost
+    ``weight`` (both arrive together, so the rows cannot stall); rows that converge on
+    ``T_goal`` end it (or, if they do not get there, a joint line to ``q_goal``). Light weights
+    stay near the screw, heavy ones near the joint line.
+    """
+    step, motion = problem.step, problem.motion
+    k = max(
+        math.ceil(float(np.max(np.abs(q_goal - q_start) / step))),
+        math.ceil(float(np.linalg.norm(motion.twist)) / 0.02),
+        1,
+    )
+    weights = QpWeights(position=1.0, orientation=0.5, damping=1e-6, posture=weight)
+    q, rows = q_start.copy(), [q_start.copy()]
+    for i in range(1, k + 1):
+        tau = i / k
+        lo = np.maximum(problem.lower, q - step) - q
+        hi = np.minimum(problem.upper, q + step) - q
+        T, J_s = problem.robot.kinematics(q)
+        e = pose_error(T, motion.at(tau))
+        ref = np.clip(q_start + tau * (q_goal - q_start) - q, lo, hi)
+        dq = qp_step(point_jacobian(T, J_s), e, lo, hi, weights, ref, solver="daqp")
+        if dq is not None:
+            q = q + dq
+        rows.append(q.copy())
+    path = _polish_goal(problem, np.array(rows), max_rows=30)
+    if _reaches(problem, path[-1]):
+        return path
+    return np.vstack([path, _joint_line(path[-1], q_goal, step)[1:]])
 
 
 def _meet(
@@ -275,7 +317,9 @@ def _meet(
 def _joint_line(q_a: NDArray, q_b: NDArray, step: NDArray) -> NDArray:
     """Rows on the joint-space line from ``q_a`` to ``q_b`` (both ends), each step within step."""
     k = max(1, math.ceil(float(np.max(np.abs(q_b - q_a) / step))))
-    return q_a + (q_b - q_a) * (np.arange(k + 1) / k)[:, None]
+    rows = q_a + (q_b - q_a) * (np.arange(k + 1) / k)[:, None]
+    rows[-1] = q_b
+    return rows
 
 
 def _distances(problem: PathProblem, rows: NDArray, samples: int) -> tuple[NDArray, NDArray]:
@@ -332,7 +376,8 @@ def optimize_path(
 ) -> OptimizedPath | None:
     """Optimise the initial paths toward the screw; the best verified result, or None.
 
-    Each initial path (N_i, n), from ``q_start``, is resampled to K waypoints, screened by a few
+    Each initial path (N_i, n), from ``q_start`` to a goal configuration (:func:`initial_paths`;
+    the paths of other repairs are good ones too), is resampled to K waypoints, screened by a few
     SQP iterations at a coarse resolution, and the best ``options.keep`` are refined. Then each
     refined path is finished: rows clipped into the limits; the last row polished onto ``T_goal``
     (QP iterations within the limits and its step box; if that is not enough, up to 20 rows that
@@ -419,7 +464,7 @@ class _Terms(NamedTuple):
 
 _W = np.array([1.0, 1.0, 1.0, ORIENTATION_WEIGHT, ORIENTATION_WEIGHT, ORIENTATION_WEIGHT])
 _EPS_P, _EPS_W = 1e-6, 1e-5  # smoothing of the norms' gradients at zero (m, rad)
-_MIN_SCALE = 2e-5  # the smallest error scale the objective is normalised by (m)
+_MIN_SCALE = 2e-5  # the smallest error scale s the weights are relative to (m)
 _STEP_MARGIN = 0.995  # the QP keeps each step this fraction of the bound (OSQP's tolerance)
 _VIOLATION = 10.0  # the exact penalty on an extra row's violation, per metre-equivalent
 

@@ -85,13 +85,15 @@ def test_initial_paths_run_from_the_start_to_a_goal_configuration_within_the_ste
     panda_global,
 ):
     robot, case, _, problem, goals, initial, _ = panda_global
-    # A partial path + line, a line and a backward track per goal configuration, and the meets.
-    assert len(initial) == 1 + 3 * len(goals)
+    # A partial path + line; a line, a backward track and a meet per goal configuration; two
+    # soft-screw paths for each of the first two.
+    assert len(initial) == 1 + 3 * len(goals) + 2 * min(2, len(goals))
+    lines = [initial[0], *initial[1 : 1 + len(goals)]]
+    assert all(any(np.array_equal(rows[-1], g) for g in goals) for rows in lines)
     for rows in initial:
         assert np.array_equal(rows[0], case.q_start)
         assert np.all(np.abs(np.diff(rows, axis=0)) <= problem.step + 1e-12)
         assert np.all(rows >= robot.lower) and np.all(rows <= robot.upper)
-        assert any(np.allclose(rows[-1], g, atol=1e-12) for g in goals)
         e = pose_error(robot.fk(rows[-1]), case.T_goal)
         assert np.linalg.norm(e[:3]) < 1e-4 and np.linalg.norm(e[3:]) < 1e-3
 
