@@ -166,6 +166,8 @@ class OptimizerOptions:
         waypoints: The fewest rows K of a refined path (more when a candidate's joint travel needs
             them at 70% of the step bound).
         coarsening: Screening uses ``K / coarsening`` waypoints and ``coarsening`` times the step.
+        prescreen: How many candidates, those with the smallest largest error as given, are
+            screened.
         screen_iterations: SQP iterations of each candidate at the coarse resolution.
         keep: How many of the best screened candidates are refined.
         iterations: SQP iterations of a refined candidate.
@@ -180,16 +182,17 @@ class OptimizerOptions:
 
     waypoints: int = 100
     coarsening: int = 4
-    screen_iterations: int = 8
+    prescreen: int = 8
+    screen_iterations: int = 6
     keep: int = 2
-    iterations: int = 30
+    iterations: int = 15
     trust_region: float = 0.3
     mean_weight: float = 0.3
     smooth_weight: float = 0.1
     goal_weight: float = 100.0
 
     def __post_init__(self) -> None:
-        for name in ("waypoints", "coarsening", "keep"):
+        for name in ("waypoints", "coarsening", "prescreen", "keep"):
             if getattr(self, name) < 1:
                 raise InvalidInputError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.screen_iterations < 0 or self.iterations < 0:
@@ -377,8 +380,9 @@ def optimize_path(
     """Optimise the initial paths toward the screw; the best verified result, or None.
 
     Each initial path (N_i, n), from ``q_start`` to a goal configuration (:func:`initial_paths`;
-    the paths of other repairs are good ones too), is resampled to K waypoints, screened by a few
-    SQP iterations at a coarse resolution, and the best ``options.keep`` are refined. Then each
+    the paths of other repairs are good ones too), is resampled to K waypoints; the
+    ``options.prescreen`` with the smallest largest error are screened by a few SQP iterations at
+    a coarse resolution, and the best ``options.keep`` of those are refined. Then each
     refined path is finished: rows clipped into the limits; the last row polished onto ``T_goal``
     (QP iterations within the limits and its step box; if that is not enough, up to 20 rows that
     converge on the goal are appended); joint-line rows inserted wherever a step exceeds the
@@ -407,11 +411,14 @@ def optimize_path(
             )
         paths.append(np.clip(rows, problem.lower, problem.upper))
     solves = 0
-    screened = []
+    coarse = []
     for i, rows in enumerate(paths):
         K = _waypoints(rows, problem.step, opts.waypoints)
         Kc = max(4, math.ceil(K / opts.coarsening))
-        sqp = _Sqp(problem, q0, _resample(rows, Kc), opts, step_scale=K / Kc)
+        coarse.append((i, K, _Sqp(problem, q0, _resample(rows, Kc), opts, step_scale=K / Kc)))
+    coarse.sort(key=lambda c: c[2].worst)  # the largest error before any QP: FK only
+    screened = []
+    for i, K, sqp in coarse[: opts.prescreen]:
         sqp.run(opts.screen_iterations)
         solves += sqp.solves
         screened.append((sqp.worst, i, K, sqp))
