@@ -479,7 +479,7 @@ _OSQP = {
     "verbose": False,
     "eps_abs": 1e-4,
     "eps_rel": 1e-4,
-    "max_iter": 200,
+    "max_iter": 100,
     "polishing": True,
     "warm_starting": True,
     "adaptive_rho": True,
