@@ -8,7 +8,10 @@ from typing import NamedTuple, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from ..ik.collision import ObstacleAvoidance
+from ..ik.collision_limit import CollisionLimit
 from ..ik.multistart import GoalSearch
+from ..ik.row_qp import RowQP
 from ..ik.weights import QpWeights
 from ..robot.kinematic import Kinematic
 from .options import PlanOptions
@@ -77,6 +80,16 @@ class PlanContext:
     bounds: Bounds
     row: RowSolver
     guarded: bool
+
+    @classmethod
+    def of(
+        cls, robot: Kinematic, opts: PlanOptions, avoid: ObstacleAvoidance | None = None
+    ) -> PlanContext:
+        """The context of a plan: the row QP with the user's tasks and limits (and ``avoid``'s
+        clearance rows as a :class:`~sclerp_qp.ik.collision_limit.CollisionLimit`)."""
+        limits = [*opts.limits, *([CollisionLimit(robot, avoid)] if avoid else [])]
+        row = RowQP(robot, opts.weights, opts.solver, opts.tasks, limits)
+        return cls(robot, opts, Bounds.of(robot, opts.max_step), row, guarded=bool(limits))
 
     def admissible(self, q: NDArray) -> bool:
         """True if ``q`` satisfies the extra rows with ``dq = 0`` (e.g. keeps its clearance)."""

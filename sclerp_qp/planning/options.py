@@ -15,7 +15,7 @@ from ..ik.weights import QpWeights
 from ..robot.obstacles import check_obstacles
 from .result import Repair
 
-DEFAULT_REPAIRS: tuple[str, ...] = ("null_space", "damped", "blend", "joint_space")
+DEFAULT_REPAIRS: tuple[str, ...] = ("null_space", "damped", "blend", "path", "joint_space")
 """The repairs tried, in order, when the limits block the screw (see :mod:`.repairs`)."""
 
 

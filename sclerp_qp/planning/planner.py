@@ -28,13 +28,11 @@ from .._checks import as_transform
 from ..errors import InvalidConfigurationError, InvalidInputError, UnknownChoiceError
 from ..geometry.screw import ScrewMotion
 from ..ik.collision import ObstacleAvoidance, blocked_message
-from ..ik.collision_limit import CollisionLimit
 from ..ik.multistart import GoalSearch, find_goal_configurations, pose_ik
-from ..ik.row_qp import RowQP
 from ..robot.kinematic import Kinematic
 from ..robot.obstacles import check_obstacles
-from .context import Bounds, Outcome, PlanContext
-from .evaluate import evaluate_path, screw_deviation
+from .context import Outcome, PlanContext
+from .evaluate import combined_screw_deviation, evaluate_path
 from .options import PlanOptions
 from .pinv import plan_pinv
 from .reach import screw_reach
@@ -112,11 +110,7 @@ def _plan(
     if method == "pinv":
         outcome = plan_pinv(robot, q0, T_goal, opts)
     else:
-        limits = [*opts.limits, *([CollisionLimit(robot, avoid)] if avoid else [])]
-        row = RowQP(robot, opts.weights, opts.solver, opts.tasks, limits)
-        bounds = Bounds.of(robot, opts.max_step)
-        ctx = PlanContext(robot, opts, bounds, row, guarded=bool(limits))
-        outcome = _plan_qp(ctx, q0, T_goal)
+        outcome = _plan_qp(PlanContext.of(robot, opts, avoid), q0, T_goal)
     return _result(robot, outcome, T_goal, method, opts, time.perf_counter() - t0, avoid)
 
 
@@ -219,10 +213,10 @@ def _plan_qp(ctx: PlanContext, q0: NDArray, T_goal: NDArray) -> Outcome:
 
 
 def _deviation(ctx: PlanContext, candidate: Candidate, T_start: NDArray, T_goal: NDArray) -> float:
-    """A reached candidate's largest distance from the screw, position + 0.1 m/rad orientation."""
+    """A reached candidate's largest distance from the screw (m-eq), by FK: each row's position
+    + 0.1 m/rad orientation error at its nearest point of the screw."""
     poses = np.array([ctx.robot.kinematics(q)[0] for q in candidate.rows])
-    position, orientation = screw_deviation(poses, T_start, T_goal)
-    return position + 0.1 * orientation
+    return combined_screw_deviation(poses, T_start, T_goal)
 
 
 # --- the result -------------------------------------------------------------------------------

@@ -8,6 +8,7 @@ import pytest
 import sclerp_qp as sq
 from sclerp_qp import robots
 from sclerp_qp.geometry.so3 import rotation_angle
+from sclerp_qp.planning.evaluate import combined_screw_deviation
 
 L = 0.069 + 0.36435 + 0.37429 + 0.229525
 Z = 0.27035 - 0.069 - 0.010
@@ -119,7 +120,7 @@ def test_global_move_is_repaired_inside_limits():
         ep, ew = _fk_errors(robot, res.q[-1], robot.fk(qg))
         assert res.success and ep <= 1e-4 and ew <= 1e-3
         assert _inside(robot, res.q)
-        assert res.repair in {"none", "null_space", "damped", "blend", "joint_space"}
+        assert res.repair in set(sq.Repair)
 
 
 def test_osqp_paths_stay_inside_limits(baxter):
@@ -194,9 +195,12 @@ def test_a_screw_through_a_wrist_singularity_is_repaired_by_lagging():
     T_goal = robot.fk(np.array([4.1111, -1.3474, -0.1653, -4.5673, 2.4275, 4.5044]))
     blocked = sq.plan(robot, q0, T_goal, repair=False)
     assert blocked.status is sq.Status.STUCK and "blocked at tau" in blocked.message
-    res = sq.plan(robot, q0, T_goal)
+    lagging = sq.plan(robot, q0, T_goal, repairs=("damped",))
+    assert lagging.repair == "damped"
+    assert lagging.max_deviation_position < 0.02  # the hand lags near the singularity only
+    res = sq.plan(robot, q0, T_goal)  # every repair: the closest to the screw is kept
     ep, ew = _fk_errors(robot, res.q[-1], T_goal)
     assert res.success and ep <= 1e-4 and ew <= 1e-3
     assert _inside(robot, res.q)
-    assert res.repair == "damped"
-    assert res.max_deviation_position < 0.02  # the hand lags near the singularity only
+    combined = combined_screw_deviation(res.poses, res.T_start, T_goal)
+    assert combined <= combined_screw_deviation(lagging.poses, res.T_start, T_goal) + 1e-9

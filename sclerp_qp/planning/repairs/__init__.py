@@ -14,11 +14,18 @@ from .blend import BlendRepair
 from .damped import DampedRepair
 from .joint_space import JointSpaceRepair
 from .null_space import NullSpaceRepair
+from .path import PathRepair
 
 REPAIRS: MappingProxyType[str, RepairStrategy] = MappingProxyType(
     {
         r.kind.value: r
-        for r in (NullSpaceRepair(), DampedRepair(), BlendRepair(), JointSpaceRepair())
+        for r in (
+            NullSpaceRepair(),
+            DampedRepair(),
+            BlendRepair(),
+            PathRepair(),
+            JointSpaceRepair(),
+        )
     }
 )
 """Every repair by name."""

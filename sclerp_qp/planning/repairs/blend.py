@@ -27,11 +27,11 @@ class BlendRepair:
     Both references reach their goals together, so the rows cannot stall. Up to :data:`SETTLE`
     rows at ``T_goal`` and ``q_goal`` follow, then a final phase without posture converges on
     ``T_goal``. Weights go from light to stiff, for the two nearest goal configurations, until one
-    reaches the goal. A fallback: it runs only when no earlier repair reached the goal.
+    reaches the goal.
     """
 
     kind: ClassVar[Repair] = Repair.BLEND
-    fallback: ClassVar[bool] = True
+    fallback: ClassVar[bool] = False
 
     def run(self, problem: RepairProblem) -> Candidate | None:
         iterations = 0

@@ -1,0 +1,55 @@
+"""The path repair: the whole-path optimiser, the closest limit-respecting path it finds."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+
+from ...geometry.screw import ScrewMotion
+from ..path_optimizer import PathProblem, initial_paths, optimize_path
+from ..result import Repair
+from ..tracker import track
+from .base import Candidate, RepairProblem
+
+
+class PathRepair:
+    """Optimise all rows at once toward the screw (:mod:`sclerp_qp.planning.path_optimizer`).
+
+    Starts: the blocked tracker's rows continued to a goal configuration, joint lines to the goal
+    configurations, the screw tracked backwards from each, halves that meet, and every path an
+    earlier repair reached (so the result is never farther from the screw than theirs). Rows
+    keep the joint limits, the step bound and the row QP's extra limits (user limits, obstacle
+    clearance) exactly.
+    """
+
+    kind: ClassVar[Repair] = Repair.PATH
+    fallback: ClassVar[bool] = False
+
+    def run(self, problem: RepairProblem) -> Candidate:
+        ctx = problem.ctx
+        opts, bounds = ctx.opts, ctx.bounds
+        path = PathProblem(
+            ctx.robot,
+            ScrewMotion.between(problem.T_start, problem.T_goal),
+            problem.T_goal,
+            bounds.lower,
+            bounds.upper,
+            bounds.step,
+            opts.position_tolerance,
+            opts.orientation_tolerance,
+            ctx.row.inequalities if ctx.guarded else None,
+        )
+        starts = initial_paths(
+            path,
+            problem.q_start,
+            [g.q for g in problem.goals],
+            problem.blocked.rows,
+            lambda q, T_from, T_to: track(ctx, q, T_from, T_to).rows,
+        )
+        starts += [np.array(c.rows) for c in problem.tried]
+        best = optimize_path(path, problem.q_start, starts)
+        if best is None or not best.reached:
+            solves = 0 if best is None else best.qp_solves
+            return Candidate([problem.q_start.copy()], self.kind, solves, False)
+        return Candidate(list(best.rows), self.kind, best.qp_solves, True)
