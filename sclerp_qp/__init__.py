@@ -31,7 +31,7 @@ from .geometry.screw import (
     screw_distance,
 )
 from .ik.collision import ObstacleAvoidance
-from .planning.options import PlanOptions
+from .planning.options import PlanOptions, Progress
 from .planning.planner import METHODS, plan, plan_sequence
 from .planning.result import LimitViolation, PlanResult, Repair, Status
 from .robot import bundled as robots
@@ -56,6 +56,7 @@ __all__ = [
     "ObstacleAvoidance",
     "PlanOptions",
     "PlanResult",
+    "Progress",
     "Repair",
     "Robot",
     "SclerpQPError",

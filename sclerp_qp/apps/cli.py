@@ -7,15 +7,15 @@ steps report their progress on stderr, results go to stdout.
 from __future__ import annotations
 
 import argparse
-import json
+import dataclasses
 import math
 import sys
 import threading
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 import mujoco
 import numpy as np
@@ -25,31 +25,18 @@ from .. import __version__
 from ..errors import (
     InvalidInputError,
     InvalidQuaternionError,
-    InvalidRobotError,
     SclerpQPError,
     UnknownChoiceError,
 )
+from ..robot.files import MODEL_FILES, load_robot
+
+if TYPE_CHECKING:
+    from ..planning.options import Progress
+
+__all__ = ["build_parser", "load_robot", "main", "parse_goal", "parse_obstacle", "parse_start"]
 
 QUATERNION_TOLERANCE = 1e-3
 """A goal quaternion whose norm is within this of 1 is normalised; any other is refused."""
-
-SCREW_FILES = (".json", ".toml")
-MODEL_FILES = (".xml", ".mjcf", ".urdf")
-SCREW_KEYS = (
-    "axes",
-    "points",
-    "home",
-    "lower",
-    "upper",
-    "joint_types",
-    "names",
-    "velocity_limits",
-    "acceleration_limits",
-    "link_radius",
-    "model_name",
-)
-"""The keys of a screw-description file: the keywords of :meth:`Robot.from_screws`."""
-SCREW_REQUIRED = ("axes", "points", "home", "lower", "upper")
 
 FOLDER_POLICY = (
     "An existing folder is written into (files of the same name are replaced, nothing is "
@@ -66,12 +53,35 @@ class _Parser(argparse.ArgumentParser):
 
 
 @contextmanager
-def stage(message: str) -> Iterator[None]:
+def stage(message: str, bar: bool = False) -> Iterator[Callable[[Progress], None] | None]:
     """Show ``message`` on stderr while the block runs, then the time it took.
 
     On a terminal the elapsed time ticks every half second; otherwise one line before and one
-    after.
+    after. With ``bar`` on a terminal a tqdm progress bar is shown instead and the block gets a
+    callback to feed it (``PlanOptions.progress``); elsewhere it gets None.
     """
+    if bar:
+        from tqdm import tqdm
+
+        meter = tqdm(
+            total=100,
+            desc=f"  {message}",
+            file=sys.stderr,
+            disable=None,  # only on a terminal: tests and pipes stay clean
+            bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed} {postfix}",
+            leave=True,
+        )
+        if not meter.disable:
+
+            def report(progress: Progress) -> None:
+                meter.n = round(100.0 * min(max(progress.fraction, 0.0), 1.0), 1)
+                meter.set_postfix_str(progress.stage, refresh=False)
+                meter.update(0)
+
+            with meter:
+                yield report
+            return
+        meter.close()
     t0 = time.perf_counter()
     tty = sys.stderr.isatty()
     done = threading.Event()
@@ -85,7 +95,7 @@ def stage(message: str) -> Iterator[None]:
     if ticker:
         ticker.start()
     try:
-        yield
+        yield None
     finally:
         done.set()
         if ticker:
@@ -186,70 +196,6 @@ def parse_start(text: str, n: int) -> NDArray[np.float64]:
     return q
 
 
-def load_robot(spec: str, ee_site: str | None = None):
-    """A robot from a bundled name, a screw-description file, or an MJCF/URDF model file.
-
-    Args:
-        spec: A bundled name (:data:`sclerp_qp.robots.BUNDLED`), a ``.json`` or ``.toml`` file
-            whose keys are the keywords of :meth:`Robot.from_screws` (``home`` a 4x4 list), or an
-            ``.xml``/``.mjcf``/``.urdf`` file.
-        ee_site: The end-effector site of a model file (required there, unused otherwise).
-
-    Raises:
-        UnknownChoiceError: An unknown bundled name that is no file either (lists the names).
-        InvalidRobotError: A missing or unreadable file, unknown or missing keys, a bad model.
-    """
-    from ..robot import bundled as robots
-    from ..robot.robot import Robot
-
-    path = Path(spec)
-    if spec in robots.BUNDLED:
-        if ee_site not in (None, "ee"):
-            raise InvalidInputError(f"--ee applies to a model file; bundled {spec!r} uses 'ee'")
-        return robots.get(spec)
-    suffix = path.suffix.lower()
-    formats = ", ".join(SCREW_FILES + MODEL_FILES)
-    if not suffix:
-        err = UnknownChoiceError("robot", spec, robots.BUNDLED)
-        raise InvalidRobotError(f"{err}; or give a robot file ({formats})")
-    if suffix not in SCREW_FILES + MODEL_FILES:
-        raise InvalidRobotError(f"robot file {spec!r}: unknown format {suffix!r}; valid: {formats}")
-    if not path.is_file():
-        raise InvalidRobotError(f"robot file {spec!r} does not exist")
-    if suffix in MODEL_FILES:
-        if not ee_site:
-            raise InvalidInputError(f"--ee SITE is required with the model file {spec!r}")
-        return Robot.from_mjcf(path, ee_site)
-    keys = _read_screw_file(path)
-    unknown = sorted(set(keys) - set(SCREW_KEYS))
-    if unknown:
-        raise UnknownChoiceError(f"key in {path.name}", unknown[0], SCREW_KEYS)
-    missing = [k for k in SCREW_REQUIRED if k not in keys]
-    if missing:
-        raise InvalidRobotError(f"{path.name} lacks the key(s) {', '.join(missing)}")
-    return Robot.from_screws(**keys)
-
-
-def _read_screw_file(path: Path) -> dict:
-    text = path.read_text()
-    try:
-        if path.suffix.lower() == ".json":
-            data = json.loads(text)
-        else:
-            try:
-                import tomllib
-            except ModuleNotFoundError:  # Python 3.10
-                raise InvalidRobotError(
-                    f"{path.name}: TOML needs Python 3.11 or newer; use a .json file"
-                ) from None
-            data = tomllib.loads(text)
-    except ValueError as exc:  # json.JSONDecodeError and tomllib.TOMLDecodeError
-        raise InvalidRobotError(f"{path.name} is not valid {path.suffix[1:]}: {exc}") from None
-    if not isinstance(data, dict):
-        raise InvalidRobotError(f"{path.name} must hold a table (object) of from_screws keywords")
-    return data
-
-
 def _methods(choice: str) -> tuple[str, ...]:
     return ("pinv", "qp") if choice == "both" else (choice,)
 
@@ -267,14 +213,16 @@ def _door(args: argparse.Namespace) -> int:
         task = hinge_task(angle)
     else:
         task = seed_task()
+    options = _planner_options(args)
     report = run_door(
         args.out,
         _methods(args.method),
         task,
         render=args.render,
         force=args.force,
-        progress=stage,
+        progress=lambda message: stage(message, bar=message.startswith("planning")),
         **_timing_options(args),
+        **options,
     )
     print(f"{task.name} door task: {', '.join(task.move_names)} from q = 0 (Baxter)")
     print(report.table())
@@ -301,7 +249,7 @@ def _door(args: argparse.Namespace) -> int:
             view(scene.model, frames, seconds=float(t[-1]))
         except RenderUnavailable as exc:
             _note(f"--view: {exc}")
-    return 0
+    return _exit_status(report.results, task.move_names)
 
 
 def _plan(args: argparse.Namespace) -> int:
@@ -309,6 +257,7 @@ def _plan(args: argparse.Namespace) -> int:
     from .output import (
         format_table,
         prepare_out_dir,
+        read_previous,
         write_figures,
         write_paths,
         write_summary,
@@ -318,6 +267,9 @@ def _plan(args: argparse.Namespace) -> int:
 
     timing = _timing_options(args)
     check_timing_options(**timing)
+    planner = _planner_options(args)
+    if Path(args.robot).suffix.lower() in MODEL_FILES and not args.ee:
+        raise InvalidInputError(f"--ee SITE is required with the model file {args.robot!r}")
     robot = load_robot(args.robot, args.ee)
     q_start = parse_start(args.start, robot.n)
     goals = [parse_goal(g, i) for i, g in enumerate(args.goal, start=1)]
@@ -325,20 +277,25 @@ def _plan(args: argparse.Namespace) -> int:
     if args.scene_obstacles:
         obstacles.append("scene")
     options = {"obstacles": tuple(obstacles), "clearance": args.clearance} if obstacles else {}
+    options.update(planner)
     moves = tuple(f"goal{i}" for i in range(1, len(goals) + 1))
     out = prepare_out_dir(args.out, args.force)
     results = {}
     for method in _methods(args.method):
-        with stage(f"planning {len(goals)} goal(s) with {method}"):
-            plans = plan_sequence(robot, q_start, goals, method=method, **options)
+        with stage(f"planning {len(goals)} goal(s) with {method}", bar=True) as report:
+            bar = {"progress": report} if report else {}
+            plans = plan_sequence(robot, q_start, goals, method=method, **options, **bar)
             results[method] = tuple(plans)
+    previous = read_previous(out)
     scales = {k: v for k, v in timing.items() if k != "dt"}
     with stage("timing the moves with toppra"):
         timed = {m: time_moves(robot, p, through=True, **scales) for m, p in results.items()}
     with stage("writing CSVs and figures"):
         summaries = write_paths(out, robot.names, moves, results)
         files = [out / s.csv for s in summaries]
-        files += write_figures(out, robot, moves, results, Path(args.robot).stem)
+        files += write_figures(
+            out, robot, moves, results, Path(args.robot).stem, obstacles=tuple(obstacles)
+        )
         summaries, timed_files = write_timed(
             out, robot, moves, timed, summaries, args.dt, Path(args.robot).stem
         )
@@ -369,10 +326,14 @@ def _plan(args: argparse.Namespace) -> int:
         write_summary(
             out,
             summaries,
+            files,
+            previous,
             robot=args.robot,
             joints=list(robot.names),
             q_start=q_start.tolist(),
             goals={m: T.round(12).tolist() for m, T in zip(moves, goals, strict=True)},
+            obstacles=[_describe_obstacle(o) for o in obstacles],
+            clearance=args.clearance if obstacles else None,
             timing=timing_summary(timed, through=True, **timing),
             render_note=note,
         )
@@ -392,7 +353,59 @@ def _plan(args: argparse.Namespace) -> int:
             view(robot.model, _robot_qpos(robot, [q]), seconds=float(t[-1]))
         except RenderUnavailable as exc:
             _note(f"--view: {exc}")
-    return 0
+    return _exit_status(results, moves)
+
+
+def _describe_obstacle(obstacle) -> dict[str, object] | str:
+    """An obstacle as JSON: its kind and fields (a scene geom name stays a string)."""
+    if isinstance(obstacle, str):
+        return obstacle
+    return {"kind": type(obstacle).__name__.lower(), **dataclasses.asdict(obstacle)}
+
+
+def _exit_status(results: dict, moves: Sequence[str]) -> int:
+    """1 if a move of ``qp`` (or of the only method run) failed, saying which on stderr; else 0.
+
+    ``pinv`` beside ``qp`` is the comparison: its failures are in the table, not the exit code.
+    """
+    method = "qp" if "qp" in results else next(iter(results))
+    failed = [(move, r) for move, r in zip(moves, results[method], strict=True) if not r.success]
+    for move, r in failed:
+        _note(f"{method}/{move} failed ({r.status}): {r.message}")
+    return 1 if failed else 0
+
+
+PLANNER_FLAGS = {
+    "max_step": "--max-step",
+    "position_tolerance": "--position-tolerance",
+    "orientation_tolerance": "--orientation-tolerance",
+    "solver": "--solver",
+    "repair": "--no-repair",
+    "ik_samples": "--ik-samples",
+    "seed": "--seed",
+}
+"""The PlanOptions fields the command line sets, and their options."""
+
+
+def _planner_options(args: argparse.Namespace) -> dict[str, object]:
+    """The PlanOptions fields given on the command line, validated before any planning."""
+    from dataclasses import replace
+
+    from ..planning.options import PlanOptions
+
+    options = {name: getattr(args, name) for name in PLANNER_FLAGS}
+    options = {k: v for k, v in options.items() if v is not None}
+    try:
+        replace(PlanOptions(), **options).validated()
+    except InvalidInputError as exc:
+        text = str(exc)
+        flag = next((PLANNER_FLAGS[n] for n in options if text.startswith(n)), None)
+        if flag is None and "solver" in options and "solver" in text:
+            flag = "--solver"
+        if flag is None:
+            raise
+        raise InvalidInputError(f"{flag}: {text}") from None
+    return options
 
 
 def _timing_options(args: argparse.Namespace) -> dict[str, float]:
@@ -491,6 +504,72 @@ def _add_output_options(p: argparse.ArgumentParser, default: str) -> None:
     )
 
 
+def _positive_number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def _whole_number(minimum: int) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = minimum - 1
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be a whole number >= {minimum}, got {text!r}")
+        return value
+
+    return parse
+
+
+def _add_planner_options(p: argparse.ArgumentParser) -> None:
+    """The PlanOptions a user may set; unset ones keep the planner's defaults."""
+    g = p.add_argument_group("planner options (default: the planner's PlanOptions)")
+    g.add_argument(
+        "--max-step",
+        type=_positive_number,
+        metavar="RAD",
+        help="the most a joint may move between two rows (rad or m; default 0.1)",
+    )
+    g.add_argument(
+        "--position-tolerance",
+        type=_positive_number,
+        metavar="M",
+        help="a goal is reached within this position error (m; default 1e-4)",
+    )
+    g.add_argument(
+        "--orientation-tolerance",
+        type=_positive_number,
+        metavar="RAD",
+        help="and within this orientation error (rad; default 1e-3)",
+    )
+    g.add_argument(
+        "--solver", metavar="NAME", help="the QP solver of qpsolvers (default daqp; e.g. osqp)"
+    )
+    g.add_argument(
+        "--no-repair",
+        dest="repair",
+        action="store_const",
+        const=False,
+        default=None,
+        help="qp stops where the limits block the screw instead of repairing the path",
+    )
+    g.add_argument(
+        "--ik-samples",
+        type=_whole_number(1),
+        metavar="N",
+        help="random starts of the goal IK the repairs use (default 12)",
+    )
+    g.add_argument(
+        "--seed", type=_whole_number(0), metavar="N", help="seed of those starts (default 0)"
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``sclerp-qp`` with all its subcommands."""
     parser = _Parser(
@@ -511,6 +590,7 @@ def build_parser() -> argparse.ArgumentParser:
         "DIR/summary.json. " + FOLDER_POLICY,
     )
     _add_output_options(door, "results/door")
+    _add_planner_options(door)
     door.add_argument(
         "--task",
         choices=("seed", "hinge"),
@@ -573,6 +653,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--clearance", type=float, default=0.01, metavar="M", help="clearance (m, default 0.01)"
     )
     _add_output_options(plan, "results/plan")
+    _add_planner_options(plan)
     plan.set_defaults(func=_plan)
 
     bench = sub.add_parser("bench", help="run a benchmark and write its table to results/")
@@ -614,21 +695,48 @@ def _scenes(args: argparse.Namespace) -> int:
     return scenes_main(["--check"] if args.check else [])
 
 
+_NUMBER_LISTS = ("--start", "--goal")
+"""Options whose value is a list of numbers that may begin with a minus sign."""
+
+
+def _attach_negative_values(argv: Sequence[str]) -> list[str]:
+    """``--start -0.1,0.2`` as ``--start=-0.1,0.2``: argparse takes a value that begins with
+    ``-`` and is no plain number for an option and refuses it."""
+    out: list[str] = []
+    args = list(argv)
+    i = 0
+    while i < len(args):
+        token = args[i]
+        nxt = args[i + 1] if i + 1 < len(args) else ""
+        if token in _NUMBER_LISTS and len(nxt) > 1 and nxt[0] == "-" and nxt[1] in "0123456789.":
+            out.append(f"{token}={nxt}")
+            i += 2
+            continue
+        out.append(token)
+        i += 1
+    return out
+
+
+def _one_line(message: object) -> str:
+    """A message on one line (MuJoCo's compile errors span several)."""
+    return "; ".join(line.strip() for line in str(message).splitlines() if line.strip())
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``sclerp-qp`` with ``argv`` (default: ``sys.argv[1:]``) and return the exit code."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_attach_negative_values(sys.argv[1:] if argv is None else argv))
     if getattr(args, "func", None) is None:
         parser.print_help()
         return 0
     try:
         return int(args.func(args))
     except SclerpQPError as exc:
-        print(f"sclerp-qp: error: {exc}", file=sys.stderr)
+        print(f"sclerp-qp: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except OSError as exc:
         where = f": {exc.filename}" if exc.filename else ""
-        print(f"sclerp-qp: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        print(f"sclerp-qp: error: {_one_line(exc.strerror or exc)}{where}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("sclerp-qp: interrupted", file=sys.stderr)

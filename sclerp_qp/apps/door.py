@@ -36,6 +36,7 @@ from .output import (
     MoveSummary,
     format_table,
     prepare_out_dir,
+    read_previous,
     write_figures,
     write_paths,
     write_summary,
@@ -402,7 +403,9 @@ def run_door(
         render: Also write MuJoCo renders (skipped, with a note, where no OpenGL is available).
         force: Write into a non-empty folder that holds no earlier sclerp-qp output.
         progress: Called with a short message for each slow step; the step runs inside the
-            context manager it returns (the CLI shows the elapsed time on stderr).
+            context manager it returns (the CLI shows the elapsed time on stderr). Where the
+            context manager yields a callable, the planning passes it the planner's
+            :class:`~sclerp_qp.planning.options.Progress` (``PlanOptions.progress``).
         dt: Sampling step of the timed CSVs (s).
         velocity_scale: Fraction of the velocity limits the trajectories use, in (0, 1].
         acceleration_scale: Fraction of the acceleration limits, in (0, 1].
@@ -426,9 +429,12 @@ def run_door(
 
     results: dict[str, tuple[PlanResult, ...]] = {}
     for method in methods:
-        with stage(f"planning the {task.name} door task with {method} ({len(task.moves)} moves)"):
+        with stage(
+            f"planning the {task.name} door task with {method} ({len(task.moves)} moves)"
+        ) as report:
+            bar = {"progress": report} if callable(report) else {}
             results[method] = tuple(
-                plan_sequence(robot, task.q_start, task.goals, method=method, **options)
+                plan_sequence(robot, task.q_start, task.goals, method=method, **options, **bar)
             )
     gaps = {
         (method, move): scene.handle_gap(plan.q)
@@ -439,6 +445,7 @@ def run_door(
     scales = {"velocity_scale": velocity_scale, "acceleration_scale": acceleration_scale}
     with stage("timing the moves with toppra"):
         timed = {m: time_moves(robot, plans, **scales) for m, plans in results.items()}
+    previous = read_previous(out)
     with stage("writing CSVs and figures"):
         summaries = write_paths(out, robot.names, task.move_names, results)
         files = [out / s.csv for s in summaries]
@@ -458,6 +465,8 @@ def run_door(
         write_summary(
             out,
             summaries,
+            files,
+            previous,
             task=task.name,
             robot="baxter",
             joints=list(robot.names),

@@ -10,9 +10,13 @@ The layout of an output folder ``DIR`` (the same for ``sclerp-qp door`` and ``sc
                                   (<joint>_acc)
     DIR/<method>/path.png         plots, see :mod:`sclerp_qp.apps.plots`
 
-An existing folder is never wiped. It is written into when it is empty or holds an earlier output
-of this package (a ``summary.json`` whose ``generator`` is ``"sclerp-qp"``); any other non-empty
-folder is refused unless ``force=True``, and even then only the files named above are replaced.
+An existing folder is never wiped. It is written into when it is empty, holds an earlier output
+of this package (a ``summary.json`` whose ``generator`` is ``"sclerp-qp"``) or what an interrupted
+run left (no ``summary.json``, only names these outputs use); any other non-empty folder is refused
+unless ``force=True``, and even then only the files named above are replaced. Every file is
+written atomically (:mod:`.atomic`) and ``summary.json`` last, listing the files of this run: the
+files an earlier summary listed that this run did not rewrite are removed, and files an
+interrupted run left that this run did not rewrite are listed as ``stale``.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -34,6 +39,7 @@ from .._checks import as_transforms
 from ..errors import InvalidInputError
 from ..planning.result import PlanResult, Status
 from . import plots
+from .atomic import TEMP_MARK, atomic_path, write_text
 from .timed import TimedMove
 
 GENERATOR = "sclerp-qp"
@@ -70,6 +76,10 @@ class MoveSummary:
         t_start: When the move starts on that trajectory (s; 0 unless moves are timed through).
         timed_csv: The timed CSV, relative to the output folder ("" if not timed).
         timing_warning: The trajectory's warning (rows outside the limits), else "".
+        message: The planner's sentence on what happened (``PlanResult.message``).
+        min_clearance: The smallest robot-obstacle distance along the path (m), None without
+            obstacles.
+        closest_pair: The robot geom and the obstacle that came closest, None without obstacles.
     """
 
     method: str
@@ -90,6 +100,9 @@ class MoveSummary:
     t_start: float = 0.0
     timed_csv: str = ""
     timing_warning: str = ""
+    message: str = ""
+    min_clearance: float | None = None
+    closest_pair: tuple[str, str] | None = None
 
     @classmethod
     def of(cls, method: str, move: str, result: PlanResult, csv_path: str) -> MoveSummary:
@@ -109,6 +122,9 @@ class MoveSummary:
             repair=result.repair,
             ms=1e3 * float(result.seconds),
             csv=csv_path,
+            message=result.message,
+            min_clearance=None if result.min_clearance is None else float(result.min_clearance),
+            closest_pair=None if result.closest_pair is None else tuple(result.closest_pair),
         )
 
 
@@ -143,10 +159,16 @@ def prepare_out_dir(out_dir: str | Path, force: bool = False) -> Path:
     path = Path(out_dir)
     if path.exists() and not path.is_dir():
         raise OutputFolderError(f"output folder {str(path)!r} is a file, not a folder")
-    if path.is_dir() and any(path.iterdir()) and not force and not _is_our_output(path):
+    if (
+        path.is_dir()
+        and any(path.iterdir())
+        and not force
+        and not _is_our_output(path)
+        and not _is_interrupted_output(path)
+    ):
         raise OutputFolderError(
             f"output folder {str(path)!r} is not empty and holds no earlier sclerp-qp output; "
-            "pass --force to write into it (files are replaced, nothing is deleted)"
+            "pass --force to write into it (files are replaced, no other file is deleted)"
         )
     try:
         path.mkdir(parents=True, exist_ok=True)
@@ -161,10 +183,73 @@ def prepare_out_dir(out_dir: str | Path, force: bool = False) -> Path:
 
 
 def _is_our_output(path: Path) -> bool:
+    return _read_summary(path) is not None
+
+
+def _read_summary(path: Path) -> dict[str, Any] | None:
     try:
-        return json.loads((path / "summary.json").read_text()).get("generator") == GENERATOR
-    except (OSError, ValueError, AttributeError):
-        return False
+        summary = json.loads((path / "summary.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return summary if isinstance(summary, dict) and summary.get("generator") == GENERATOR else None
+
+
+_OUTPUT_NAME = re.compile(
+    r"[A-Za-z0-9_-]+(_timed)?\.csv|path\.png|joints\.png|joints_timed\.png"
+    r"|frame_\d+_[A-Za-z0-9_-]+\.png|motion\.gif"
+)
+_METHOD_FOLDERS = ("pinv", "qp")
+
+
+def _our_name(name: str) -> bool:
+    return TEMP_MARK in name or _OUTPUT_NAME.fullmatch(name) is not None
+
+
+def _is_interrupted_output(path: Path) -> bool:
+    """A folder left by an interrupted run: no summary.json, only names our outputs use."""
+    for entry in path.iterdir():
+        if entry.name in _METHOD_FOLDERS and entry.is_dir():
+            if not all(f.is_file() and _our_name(f.name) for f in entry.iterdir()):
+                return False
+        elif not (entry.is_file() and (entry.name == "comparison.png" or TEMP_MARK in entry.name)):
+            return False
+    return True
+
+
+class Previous(NamedTuple):
+    """What an output folder held before this run wrote into it.
+
+    Attributes:
+        listed: Files (relative, POSIX) the earlier run's ``summary.json`` listed as its own.
+        unlisted: Files of our output names in a folder without a summary (an interrupted run).
+    """
+
+    listed: frozenset[str]
+    unlisted: frozenset[str]
+
+
+def read_previous(out_dir: Path) -> Previous:
+    """Read what an earlier run left in ``out_dir`` and remove its ``summary.json``.
+
+    Call it before the first file of a run is written: until the new ``summary.json`` is
+    written last, the folder then looks like an interrupted run, never like a finished one
+    whose summary describes files that have since changed.
+    """
+    for temp in out_dir.rglob(f".*{TEMP_MARK}*"):  # half-written files of an interrupted run
+        temp.unlink(missing_ok=True)
+    summary = _read_summary(out_dir)
+    if summary is None:
+        if not _is_interrupted_output(out_dir):  # empty, or foreign files written into (--force)
+            return Previous(frozenset(), frozenset())
+        files = [p for p in out_dir.rglob("*") if p.is_file() and TEMP_MARK not in p.name]
+        return Previous(frozenset(), frozenset(p.relative_to(out_dir).as_posix() for p in files))
+    listed = summary.get("files")
+    if not isinstance(listed, list):  # written before summaries listed their files
+        moves = summary.get("moves") if isinstance(summary.get("moves"), list) else []
+        listed = [m.get(k) for m in moves if isinstance(m, dict) for k in ("csv", "timed_csv")]
+    listed = {f for f in listed if isinstance(f, str) and f and ".." not in Path(f).parts}
+    (out_dir / "summary.json").unlink()
+    return Previous(frozenset(listed), frozenset())
 
 
 def pose_columns(poses: NDArray) -> NDArray[np.float64]:
@@ -188,9 +273,8 @@ def write_csv(path: Path, names: Sequence[str], result: PlanResult) -> Path:
     q = np.asarray(result.q, dtype=float)
     if q.ndim != 2 or q.shape[1] != len(names):
         raise InvalidInputError(f"q must have shape (N, {len(names)}), got {q.shape}")
-    path.parent.mkdir(parents=True, exist_ok=True)
     table = np.hstack([q, pose_columns(result.poses)])
-    with path.open("w", newline="") as f:
+    with atomic_path(path) as temp, temp.open("w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow([*names, *POSE_COLUMNS])
         writer.writerows([[f"{v:.10g}" for v in row] for row in table])
@@ -236,15 +320,16 @@ def write_figures(
     moves: Sequence[str],
     results: Mapping[str, Sequence[PlanResult]],
     title: str = "",
+    obstacles: Sequence = (),
 ) -> tuple[Path, ...]:
-    """Write ``DIR/<method>/path.png`` and ``joints.png`` per method, and ``DIR/comparison.png``
-    when more than one method ran."""
+    """Write ``DIR/<method>/path.png`` (with ``obstacles`` drawn) and ``joints.png`` per method,
+    and ``DIR/comparison.png`` when more than one method ran."""
     files = []
     for method, plans in results.items():
         name = f"{title}: {method}" if title else method
         files.append(
             plots.save(
-                plots.path_figure(robot, plans, moves, f"{name}, end-effector path"),
+                plots.path_figure(robot, plans, moves, f"{name}, end-effector path", obstacles),
                 out_dir / method / "path.png",
             )
         )
@@ -271,8 +356,7 @@ def timed_columns(names: Sequence[str]) -> list[str]:
 def write_timed_csv(path: Path, names: Sequence[str], move: TimedMove, dt: float) -> Path:
     """Write ``move`` sampled every ``dt`` s (:data:`timed_columns`; SI units)."""
     t, q, qd, qdd = move.sample(dt)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="") as f:
+    with atomic_path(path) as temp, temp.open("w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(timed_columns(names))
         table = np.column_stack([t, q, qd, qdd]) + 0.0  # no "-0"
@@ -337,17 +421,40 @@ def write_timed(
     return tuple(rows), tuple(files)
 
 
-def write_summary(out_dir: Path, summaries: Sequence[MoveSummary], **extra: Any) -> Path:
-    """Write ``DIR/summary.json``: the table's rows plus ``extra`` entries (JSON-serialisable)."""
+def write_summary(
+    out_dir: Path,
+    summaries: Sequence[MoveSummary],
+    files: Sequence[Path] = (),
+    previous: Previous | None = None,
+    **extra: Any,
+) -> Path:
+    """Write ``DIR/summary.json`` last: the table's rows, the files written, ``extra`` entries.
+
+    Args:
+        out_dir: The output folder.
+        summaries: The table's rows.
+        files: Every file this run wrote; listed (relative) as ``files``.
+        previous: What the folder held before (:func:`read_previous`). Files the earlier
+            summary listed that this run did not rewrite are removed (they were this package's
+            and are no longer current); files left by an interrupted run are listed as
+            ``stale``.
+        **extra: Further JSON-serialisable entries.
+    """
+    written = sorted({Path(f).relative_to(out_dir).as_posix() for f in files} - {"summary.json"})
+    stale: list[str] = []
+    if previous is not None:
+        for name in sorted(previous.listed - set(written)):
+            (out_dir / name).unlink(missing_ok=True)
+        stale = sorted(n for n in previous.unlisted - set(written) if (out_dir / n).is_file())
     payload = {
         "generator": GENERATOR,
         "version": __version__,
         **extra,
         "moves": [_finite(asdict(s)) for s in summaries],
+        "files": written,
+        "stale": stale,
     }
-    path = out_dir / "summary.json"
-    path.write_text(json.dumps(payload, indent=2) + "\n")
-    return path
+    return write_text(out_dir / "summary.json", json.dumps(payload, indent=2) + "\n")
 
 
 def _finite(d: dict[str, Any]) -> dict[str, Any]:
@@ -358,6 +465,9 @@ def format_table(
     summaries: Sequence[MoveSummary], gaps: Mapping[tuple[str, str], float] | None = None
 ) -> str:
     """The results as a fixed-width text table, one line per method and move.
+
+    A clearance column (mm) appears when the moves were checked against obstacles; each line
+    ends with the planner's message.
 
     Args:
         summaries: The rows.
@@ -373,6 +483,10 @@ def format_table(
         head += f" {'time s':>7}"
     if gaps is not None:
         head += f" {'gap mm':>7}"
+    clearance = any(s.min_clearance is not None for s in summaries)
+    if clearance:
+        head += f" {'clear mm':>8}"
+    head += "  message"
     lines = [head, "-" * len(head)]
     for s in summaries:
         line = (
@@ -387,5 +501,8 @@ def format_table(
         if gaps is not None:
             gap = gaps.get((s.method, s.move))
             line += f" {'-' if gap is None else f'{1e3 * gap:.3f}':>7}"
-        lines.append(line)
+        if clearance:
+            c = s.min_clearance
+            line += f" {'-' if c is None else f'{1e3 * c:.2f}':>8}"
+        lines.append(f"{line}  {s.message}")
     return "\n".join(lines)

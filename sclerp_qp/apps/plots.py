@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from ..geometry.so3 import rotation_angle
 from ..planning.result import PlanResult
+from .atomic import atomic_path
 
 MOVE_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:olive")
 METHOD_COLOURS = {"pinv": "tab:red", "qp": "tab:blue"}
@@ -53,7 +54,11 @@ def _site_id(robot) -> int:
 
 
 def path_figure(
-    robot, plans: Sequence[PlanResult], moves: Sequence[str], title: str = ""
+    robot,
+    plans: Sequence[PlanResult],
+    moves: Sequence[str],
+    title: str = "",
+    obstacles: Sequence = (),
 ) -> Figure:
     """The end-effector path of a sequence of moves in 3D, with the arm at each move's ends.
 
@@ -65,6 +70,8 @@ def path_figure(
         plans: One :class:`PlanResult` per move, in order.
         moves: The move names.
         title: The figure title.
+        obstacles: :class:`~sclerp_qp.Sphere`, ``Box`` and ``Capsule`` primitives, drawn grey
+            (names of scene geoms are skipped).
     """
     fig = Figure(figsize=(7.0, 6.5), layout="constrained")
     ax = fig.add_subplot(projection="3d")
@@ -83,6 +90,9 @@ def path_figure(
             ax.plot(*np.vstack([goal[:3, 3], tip]).T, color=c, lw=1.5)
         ax.scatter(*goal[:3, 3], color=colour, marker="*", s=80)
         points.append(p)
+    for obstacle in obstacles:
+        if not isinstance(obstacle, str):
+            points.append(draw_obstacle(ax, obstacle))
     _equal_axes(ax, np.vstack(points))
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
@@ -90,6 +100,48 @@ def path_figure(
     ax.legend(loc="upper left", fontsize="small")
     ax.set_title(title or "end-effector path; arm dashed at the start, solid at the end of a move")
     return fig
+
+
+OBSTACLE_COLOUR = "0.45"
+
+
+def _ball(ax, centre: NDArray, radius: float) -> NDArray[np.float64]:
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 24), np.linspace(0, np.pi, 12))
+    x = centre[0] + radius * np.cos(u) * np.sin(v)
+    y = centre[1] + radius * np.sin(u) * np.sin(v)
+    z = centre[2] + radius * np.cos(v)
+    ax.plot_surface(x, y, z, color=OBSTACLE_COLOUR, alpha=0.35, linewidth=0)
+    return np.array([centre - radius, centre + radius])
+
+
+def draw_obstacle(ax, obstacle) -> NDArray[np.float64]:
+    """Draw a Sphere, Box or Capsule on the 3D axes ``ax``; return points bounding it."""
+    from ..robot.obstacles import Box, Capsule, Sphere
+
+    if isinstance(obstacle, Sphere):
+        return _ball(ax, np.array(obstacle.center), obstacle.radius)
+    if isinstance(obstacle, Capsule):
+        p0, p1, r = np.array(obstacle.p0), np.array(obstacle.p1), obstacle.radius
+        ends = np.vstack([_ball(ax, p0, r), _ball(ax, p1, r)])
+        axis = (p1 - p0) / np.linalg.norm(p1 - p0)
+        side = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
+        side /= np.linalg.norm(side)
+        for angle in np.linspace(0.0, 2 * np.pi, 8, endpoint=False):
+            offset = r * (np.cos(angle) * side + np.sin(angle) * np.cross(axis, side))
+            ax.plot(*np.vstack([p0 + offset, p1 + offset]).T, color=OBSTACLE_COLOUR, lw=1.0)
+        return ends
+    if isinstance(obstacle, Box):
+        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+        corners = (
+            np.array(obstacle.center)
+            + (signs * np.array(obstacle.half_sizes)) @ np.asarray(obstacle.R).T
+        )
+        for i in range(8):
+            for j in range(i + 1, 8):
+                if np.count_nonzero(signs[i] != signs[j]) == 1:
+                    ax.plot(*corners[[i, j]].T, color=OBSTACLE_COLOUR, lw=1.2)
+        return corners
+    raise TypeError(f"not an obstacle primitive: {obstacle!r}")
 
 
 def _equal_axes(ax, points: NDArray) -> None:
@@ -287,6 +339,6 @@ def _distance_to_goal(plan: PlanResult) -> NDArray[np.float64]:
 def save(fig: Figure, path: str | Path, dpi: int = 110) -> Path:
     """Save ``fig`` as ``path`` (format from the suffix), creating the folder if needed."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
+    with atomic_path(path) as temp:
+        fig.savefig(temp, dpi=dpi, format=path.suffix[1:] or None)
     return path

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from PIL import Image
 
 from ..errors import SclerpQPError
+from .atomic import atomic_path
 
 WIDTH, HEIGHT = 640, 480
 GIF_WIDTH, GIF_HEIGHT = 480, 360
@@ -116,18 +117,20 @@ def render_frames(
 def save_png(image: NDArray[np.uint8], path: str | Path) -> Path:
     """Write an RGB image as a PNG."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    Image.fromarray(image).save(path)
+    with atomic_path(path) as temp:
+        Image.fromarray(image).save(temp, format="PNG")
     return path
 
 
 def save_gif(frames: Sequence[NDArray[np.uint8]], path: str | Path, seconds: float) -> Path:
     """Write ``frames`` as an animated GIF lasting ``seconds``, looping forever."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     images = [Image.fromarray(f).quantize(colors=128, dither=Image.Dither.NONE) for f in frames]
     duration = max(int(1000 * seconds / max(len(images), 1)), 20)
-    images[0].save(path, save_all=True, append_images=images[1:], duration=duration, loop=0)
+    with atomic_path(path) as temp:
+        images[0].save(
+            temp, format="GIF", save_all=True, append_images=images[1:], duration=duration, loop=0
+        )
     return path
 
 

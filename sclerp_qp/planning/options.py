@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import mink
 import numpy as np
@@ -16,6 +17,19 @@ from .result import Repair
 
 DEFAULT_REPAIRS: tuple[str, ...] = ("null_space", "damped", "blend", "joint_space")
 """The repairs tried, in order, when the limits block the screw (see :mod:`.repairs`)."""
+
+
+class Progress(NamedTuple):
+    """How far a plan has got, passed to ``PlanOptions.progress``.
+
+    Attributes:
+        stage: What is running, e.g. ``"goal 2/3"`` or ``"goal 2/3: screw"``.
+        fraction: The share of the whole call done, in [0, 1]; it may go back when a repair
+            tracks the screw again.
+    """
+
+    stage: str
+    fraction: float
 
 
 @dataclass(frozen=True)
@@ -46,6 +60,10 @@ class PlanOptions:
             keeps every robot geom ``clearance`` from each (and non-adjacent links from each
             other), and the result reports the clearance of every method's path.
         clearance: The distance (m) to keep from the obstacles, >= 0.
+        progress: None, or a callable that takes a :class:`Progress`: called after each goal of
+            :func:`~sclerp_qp.plan_sequence` and, at most once a percent of tau, while the
+            screw is tracked (a progress bar). What it returns is ignored; what it raises
+            propagates (e.g. ``KeyboardInterrupt`` to cancel).
     """
 
     position_tolerance: float = 1e-4
@@ -64,6 +82,7 @@ class PlanOptions:
     limits: Sequence[mink.Limit] = ()
     obstacles: tuple = ()
     clearance: float = 0.01
+    progress: Callable[[Progress], object] | None = None
 
     def validated(self) -> PlanOptions:
         """Return self after checking every field; raise naming the first bad one."""
@@ -83,6 +102,10 @@ class PlanOptions:
         for name in repairs:
             if name not in names or isinstance(self.repairs, str):
                 raise UnknownChoiceError("repair", name, names)
+        if self.progress is not None and not callable(self.progress):
+            raise InvalidInputError(
+                f"progress must be None or a callable taking a Progress, got {self.progress!r}"
+            )
         kinds = (("tasks", self.tasks, mink.Task), ("limits", self.limits, mink.Limit))
         for kind, items, base in kinds:
             if isinstance(items, base) or not all(isinstance(x, base) for x in items):

@@ -34,7 +34,7 @@ from ..robot.kinematic import Kinematic
 from ..robot.obstacles import check_obstacles
 from .context import Bounds, Outcome, PlanContext
 from .evaluate import evaluate_path, screw_deviation
-from .options import PlanOptions
+from .options import PlanOptions, Progress
 from .pinv import plan_pinv
 from .reach import screw_reach
 from .repairs import REPAIRS, Candidate, RepairProblem
@@ -95,9 +95,20 @@ def plan_sequence(
         raise InvalidInputError("goals must contain at least one pose")
     targets = [as_transform(T, f"goals[{i}]") for i, T in enumerate(goals)]
     results: list[PlanResult] = []
-    for T_goal in targets:
-        results.append(_plan(robot, q, T_goal, method, opts))
+    report, total = opts.progress, len(targets)
+    for k, T_goal in enumerate(targets):
+        goal_opts = opts
+        if report is not None:
+            name = f"goal {k + 1}/{total}"
+
+            def within(p: Progress, name: str = name, k: int = k) -> None:
+                report(Progress(f"{name}: {p.stage}", (k + p.fraction) / total))
+
+            goal_opts = replace(opts, progress=within)
+        results.append(_plan(robot, q, T_goal, method, goal_opts))
         q = results[-1].q_final
+        if report is not None:
+            report(Progress(f"goal {k + 1}/{total}", (k + 1) / total))
     return results
 
 

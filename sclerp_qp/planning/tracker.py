@@ -19,6 +19,7 @@ from ..geometry.screw import ScrewMotion, screw_distance
 from ..geometry.se3 import point_jacobian, pose_error
 from ..ik.qp import QpWeights
 from .context import PlanContext, RowBox
+from .options import Progress
 
 ESCAPES = 6
 """Escape rows a blocked, steered tracker may take before it gives up."""
@@ -79,7 +80,11 @@ def track(
     if q_goal is not None:
         rows += self_motion(ctx, q0, T_start, q_goal)
         q = rows[-1].copy()
+    report, reported = opts.progress, 0.0
     while tau < 1.0 and iterations < opts.max_iterations:
+        if report is not None and tau >= reported + 0.01:
+            report(Progress("screw", tau))
+            reported = tau
         tau_next = min(1.0, tau + dtau)
         box = ctx.bounds.box(q)
         T_target = motion.at(tau_next)

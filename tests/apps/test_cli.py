@@ -202,7 +202,7 @@ def test_plan_with_a_screw_description_file(tmp_path, suffix, capsys):
 def test_plan_times_one_trajectory_through_its_goals(tmp_path, capsys):
     """Two goals: the second move's timed CSV continues the first's clock; scales apply."""
     out = tmp_path / "plan"
-    goals = ["--goal", "0.45,0.35,0.2,0,1,0,0", "--goal", "0.5,0.1,0.3,0,1,0,0"]
+    goals = ["--goal", "0.45,0.35,0.2,0,1,0,0", "--goal", "0.5,0.1,0.22,0,1,0,0"]
     argv = [*PLAN, *goals, "--method", "qp", "--out", str(out), "--dt", "0.005"]
     assert cli.main([*argv, "--velocity-scale", "0.5", "--acceleration-scale", "0.5"]) == 0
     arm = robots.scara()
@@ -350,7 +350,7 @@ def test_bad_screw_files(tmp_path, capsys):
 def test_output_folder_errors(tmp_path, capsys):
     a_file = tmp_path / "file.txt"
     a_file.write_text("x")
-    goal = ["--goal", "0.5,0,0.3,1,0,0,0"]
+    goal = ["--goal", "0.45,0.35,0.2,0,1,0,0"]
     assert "cannot be written" in bad([*PLAN, *goal, "--out", str(a_file / "sub")], capsys)
     assert "is a file, not a folder" in bad([*PLAN, *goal, "--out", str(a_file)], capsys)
     foreign = tmp_path / "foreign"
