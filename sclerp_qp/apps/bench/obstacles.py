@@ -26,7 +26,6 @@ ball on every row.
 from __future__ import annotations
 
 import json
-import sys
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
@@ -45,6 +44,7 @@ from ...robot import bundled as robots
 from ...robot.obstacles import Sphere
 from ...robot.robot import Robot
 from . import _table
+from ._progress import CaseBar
 from .plan import Case, make_cases, score
 
 SETS = ("midpoint", "link")
@@ -243,6 +243,7 @@ def run(out_dir: str | Path = "results", cases: int = 40, quick: bool = False) -
     for arm in ARMS:
         robot = robots.get(arm)
         chosen, skipped[arm] = ball_cases(robot, arm, count)
+        bar = CaseBar(f"bench obstacles {arm}", len(chosen))
         outcomes: dict[tuple[str, str], list[Outcome]] = {}
         for i, ball_case in enumerate(chosen, start=1):
             result = run_case(robot, ball_case)
@@ -257,7 +258,9 @@ def run(out_dir: str | Path = "results", cases: int = 40, quick: bool = False) -
                     "columns": {c: asdict(o) for c, o in result.items()},
                 }
             )
-            _progress(f"{arm}: {i}/{len(chosen)} ball cases", t0)
+            bar.step(arm)
+            bar.log(f"{arm}: {i}/{len(chosen)} ball cases")
+        bar.close()
         for ball_set in SETS:
             for column in COLUMNS:
                 if (ball_set, column) in outcomes:
@@ -286,10 +289,6 @@ def run(out_dir: str | Path = "results", cases: int = 40, quick: bool = False) -
     (out / "bench_obstacles.json").write_text(json.dumps(record, indent=1) + "\n")
     print(text)
     return table
-
-
-def _progress(message: str, t0: float) -> None:
-    print(f"[bench obstacles {time.perf_counter() - t0:7.1f} s] {message}", file=sys.stderr)
 
 
 TABLE_COLUMNS = (

@@ -25,7 +25,6 @@ import json
 import os
 import platform
 import subprocess
-import sys
 import time
 import warnings
 import zlib
@@ -45,6 +44,7 @@ from ...planning.planner import plan
 from ...robot import bundled as robots
 from ...robot.robot import Robot
 from . import _table
+from ._progress import CaseBar
 from .stock_mink import stock_mink_path
 
 SETS = ("global", "local")
@@ -331,6 +331,7 @@ def run(out_dir: str | Path = "results", cases: int = 100, quick: bool = False) 
     t0 = time.perf_counter()
     summaries: list[ColumnSummary] = []
     failures: list[Failure] = []
+    bar = CaseBar("bench plan", len(robots.BUNDLED) * len(SETS) * count)
     with warnings.catch_warnings():
         # qpsolvers converts mink's dense matrices for OSQP and says so at every solve.
         warnings.filterwarnings("ignore", module=r"qpsolvers")
@@ -351,13 +352,15 @@ def run(out_dir: str | Path = "results", cases: int = 100, quick: bool = False) 
                         if not result.success:
                             failures.append(Failure(arm, case_set, case.index, column, result))
                     done = case.index + 1
+                    bar.step(f"{arm} {case_set}")
                     if done % 10 == 0 or done == count:
-                        _progress(f"{arm} {case_set}: {done}/{count} cases", t0)
+                        bar.log(f"{arm} {case_set}: {done}/{count} cases")
                 baseline = [r.seconds for r in results[BASELINE]]
                 summaries += [summarize(arm, case_set, c, results[c], baseline) for c in COLUMNS]
                 if osqp_count < count:
                     daqp = results["qp (daqp)"][:osqp_count]
                     summaries.append(summarize(arm, case_set, SAME_CASES, daqp, baseline))
+    bar.close()
     table = markdown_table(summaries)
     header = _header(command, count, osqp_count, time.perf_counter() - t0)
     notes = _excursions(summaries)
@@ -401,10 +404,6 @@ _FAILURES = "<one line per failed case>"
 def _rounded(fields: dict) -> dict:
     """Floats to 4 significant digits: the JSON's failure list stays small and readable."""
     return {k: float(f"{v:.4g}") if isinstance(v, float) else v for k, v in fields.items()}
-
-
-def _progress(message: str, t0: float) -> None:
-    print(f"[bench plan {time.perf_counter() - t0:7.1f} s] {message}", file=sys.stderr, flush=True)
 
 
 # --- output -----------------------------------------------------------------------------------

@@ -30,6 +30,7 @@ from ...planning.planner import plan, plan_sequence
 from ...robot import bundled as robots
 from ...timing import time_parameterize
 from ...timing.path import polyline_distance
+from ._progress import CaseBar
 from ._table import markdown_table
 
 DT = 1e-3
@@ -154,6 +155,7 @@ def run(out_dir: str | Path = "results", cases: int = 20, quick: bool = False) -
     cases = 3 if quick else cases
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     rows_out, record = [], {}
+    bar = CaseBar("bench timing", len(robots.BUNDLED) * cases)
     for name in robots.BUNDLED:
         robot = robots.get(name)
         rng = np.random.default_rng(11)
@@ -167,6 +169,7 @@ def run(out_dir: str | Path = "results", cases: int = 20, quick: bool = False) -
                 seq = plan_sequence(robot, q0, [goal, goal2], method="qp")
                 rows = np.vstack([seq[0].q, seq[1].q[1:]])
                 results["sequence"].append(_case(robot, rows, seq))
+            bar.step(name)
         for kind, found in results.items():
             if not found:
                 continue
@@ -193,6 +196,7 @@ def run(out_dir: str | Path = "results", cases: int = 20, quick: bool = False) -
                 ]
             )
             record[f"{name}/{kind}"] = [c._asdict() for c in found]
+    bar.close()
     columns = (
         "arm",
         "path",
