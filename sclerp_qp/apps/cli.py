@@ -303,20 +303,26 @@ def _plan(args: argparse.Namespace) -> int:
     note = ""
     qpos = {m: _robot_qpos(robot, plans) for m, plans in results.items()}
     if args.render:
-        from .render import GIF_FRAME_SECONDS, RenderUnavailable, render_motion
+        from .plots import link_points
+        from .render import GIF_FRAME_SECONDS, Camera, RenderUnavailable, render_motion, scene_model
 
         try:
             with stage("rendering"):
+                model = scene_model(robot.spec, robot.ee_site, goals, obstacles=obstacles)
+                seen = [link_points(robot, q_start), *(T[:3, 3] for T in goals)]
+                seen += [p.poses[:, :3, 3] for plans in results.values() for p in plans]
+                camera = Camera.framing(np.vstack(seen))
                 for method, plans in results.items():
                     t, q, _, _, _, starts = timeline(timed[method], GIF_FRAME_SECONDS)
                     ends = [int(np.argmin(np.abs(t - s))) for s in starts[1:]] + [len(t) - 1]
                     rows = [0, *(np.cumsum([p.rows for p in plans]) - 1).tolist()]
                     files += render_motion(
-                        robot.model,
+                        model,
                         _robot_qpos(robot, [q]),
                         [0, *ends],
                         ["start", *moves],
                         out / method,
+                        camera,
                         frame_seconds=GIF_FRAME_SECONDS,
                         stills=qpos[method][rows],
                     )

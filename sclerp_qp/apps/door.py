@@ -42,7 +42,7 @@ from .output import (
     write_summary,
     write_timed,
 )
-from .render import GIF_FRAME_SECONDS, RenderUnavailable, render_motion
+from .render import GIF_FRAME_SECONDS, RenderUnavailable, render_motion, scene_model
 from .scenes import scene_path
 from .timed import TimedMove, check_timing_options, time_moves, timeline, timing_summary
 
@@ -180,6 +180,7 @@ class DoorScene:
         self.data = mujoco.MjData(self.model)
         self._arm_adr = np.array([self._qpos_adr(j) for j in arm_joints])
         self._ee = self._id(mujoco.mjtObj.mjOBJ_SITE, ee_site, "site")
+        self.ee_site = ee_site
         self._handle = self._id(mujoco.mjtObj.mjOBJ_SITE, HANDLE_SITE, "site")
         self._hinge = self._id(mujoco.mjtObj.mjOBJ_JOINT, HINGE_JOINT, "joint")
         self._knob = self._id(mujoco.mjtObj.mjOBJ_JOINT, KNOB_JOINT, "joint")
@@ -521,6 +522,9 @@ def render_door(
     """
     files = []
     labels = ["start", *task.move_names]
+    # The seed's poses put the hand into the leaf: drawn translucent, the hand stays in view.
+    spec = mujoco.MjSpec.from_file(str(scene.path))
+    model = scene_model(spec, scene.ee_site, task.goals, translucent=("door_leaf",))
     for method, plans in results.items():
         rows = door_playback(scene, task, plans)
         keys = [0, *(np.cumsum([p.rows for p in plans]) - 1).tolist()]
@@ -529,7 +533,7 @@ def render_door(
             qpos = door_qpos(scene, [task.move_names[k] for k in move], q)
             ends = [int(np.argmin(np.abs(t - s))) for s in starts[1:]] + [len(t) - 1]
             files += render_motion(
-                scene.model,
+                model,
                 qpos,
                 [0, *ends],
                 labels,
@@ -538,7 +542,7 @@ def render_door(
                 stills=rows[keys],
             )
             continue
-        files += render_motion(scene.model, rows, keys, labels, out_dir / method)
+        files += render_motion(model, rows, keys, labels, out_dir / method)
     return files
 
 

@@ -31,6 +31,129 @@ GIF_FRAME_SECONDS = 0.04
 speed: a multiple of the GIF format's 10 ms unit."""
 
 
+BACKGROUND = ((1.0, 1.0, 1.0), (0.80, 0.86, 0.92))
+"""The sky's gradient (top, horizon): a light background."""
+EE_COLOUR = (1.0, 0.78, 0.05, 1.0)
+GOAL_AXIS_LENGTH = 0.12
+"""Length (m) of a goal frame's axes (x red, y green, z blue)."""
+PEDESTAL_RADIUS = 0.07
+
+
+def scene_model(
+    spec: mujoco.MjSpec,
+    ee_site: str,
+    goals: Sequence[NDArray] = (),
+    floor_z: float | None = None,
+    translucent: Sequence[str] = (),
+    obstacles: Sequence = (),
+) -> mujoco.MjModel:
+    """The model to render: ``spec`` with a light sky, a floor, the base, an end-effector marker
+    and the goal frames added (none of them collide; ``qpos`` keeps its layout).
+
+    Args:
+        spec: A copy of the robot's (or scene's) spec; it is modified.
+        ee_site: The end-effector site, marked with a yellow ball.
+        goals: Goal poses ``T_world_ee`` (4x4), drawn as x/y/z axes.
+        floor_z: Height of the floor (m); default 0, or just below the lowest goal. A model that
+            has a plane already keeps it.
+        translucent: Names of geoms drawn half transparent, so that what passes into them (the
+            seed door task's hand entering the leaf) stays visible.
+        obstacles: :class:`~sclerp_qp.Sphere`, ``Box``, ``Capsule`` primitives, drawn grey
+            (names of scene geoms are skipped: those are in the model already).
+    """
+    probe = spec.compile()
+    data = mujoco.MjData(probe)
+    mujoco.mj_kinematics(probe, data)
+    no_collision = {"contype": 0, "conaffinity": 0, "group": 0}
+
+    sky = BACKGROUND
+    spec.add_texture(
+        name="render_sky",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=list(sky[0]),
+        rgb2=list(sky[1]),
+        width=256,
+        height=256,
+    )
+    spec.add_texture(
+        name="render_grid",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        rgb1=[0.62, 0.64, 0.67],
+        rgb2=[0.52, 0.54, 0.57],
+        width=300,
+        height=300,
+    )
+    material = spec.add_material(name="render_floor", texrepeat=[6, 6], reflectance=0.05)
+    material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "render_grid"
+    planes = [g for g in range(probe.ngeom) if probe.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE]
+    if planes:
+        floor = float(data.geom_xpos[planes[0]][2])
+        plane = spec.geom(mujoco.mj_id2name(probe, mujoco.mjtObj.mjOBJ_GEOM, planes[0]) or "")
+        if plane is not None:
+            plane.material, plane.rgba = "render_floor", [1.0, 1.0, 1.0, 1.0]
+    else:
+        low = min((float(T[2, 3]) for T in goals), default=0.0)
+        floor = min(0.0, low - 0.1) if floor_z is None else float(floor_z)
+        spec.worldbody.add_geom(
+            name="render_floor",
+            type=mujoco.mjtGeom.mjGEOM_PLANE,
+            size=[3.0, 3.0, 0.05],
+            pos=[0.0, 0.0, floor],
+            material="render_floor",
+            **no_collision,
+        )
+    site = mujoco.mj_name2id(probe, mujoco.mjtObj.mjOBJ_SITE, ee_site)
+    chain = probe.site_bodyid[site]
+    while probe.body_parentid[chain] != 0:
+        chain = probe.body_parentid[chain]
+    base = data.xpos[chain] if probe.body_jntnum[chain] else data.xpos[0]
+    top = float(base[2])
+    start = [float(base[0]), float(base[1]), min(floor, top - 0.02)]
+    spec.worldbody.add_geom(
+        name="render_base",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        fromto=[*start, float(base[0]), float(base[1]), top],
+        size=[PEDESTAL_RADIUS, 0.0, 0.0],
+        rgba=[0.30, 0.31, 0.34, 1.0],
+        **no_collision,
+    )
+    body = spec.body(mujoco.mj_id2name(probe, mujoco.mjtObj.mjOBJ_BODY, probe.site_bodyid[site]))
+    body.add_geom(
+        name="render_ee",
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        size=[0.045, 0.0, 0.0],
+        pos=list(probe.site_pos[site]),
+        rgba=list(EE_COLOUR),
+        **no_collision,
+    )
+    for k, T in enumerate(goals):
+        p = np.asarray(T, dtype=float)[:3, 3]
+        for axis, rgba in enumerate(((0.9, 0.1, 0.1, 1), (0.1, 0.7, 0.1, 1), (0.1, 0.2, 0.9, 1))):
+            tip = p + GOAL_AXIS_LENGTH * np.asarray(T, dtype=float)[:3, axis]
+            spec.worldbody.add_geom(
+                name=f"render_goal{k + 1}_{'xyz'[axis]}",
+                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                fromto=[*p.tolist(), *tip.tolist()],
+                size=[0.01, 0.0, 0.0],
+                rgba=list(rgba),
+                **no_collision,
+            )
+    for k, obstacle in enumerate(o for o in obstacles if not isinstance(o, str)):
+        spec.worldbody.add_geom(
+            name=f"render_obstacle{k + 1}",
+            rgba=[0.55, 0.57, 0.60, 0.8],
+            **obstacle.geom(),
+            **no_collision,
+        )
+    for name in translucent:
+        geom = spec.geom(name)
+        if geom is not None:
+            geom.rgba[3] = 0.45
+    return spec.compile()
+
+
 class RenderUnavailable(SclerpQPError):
     """No OpenGL context for offscreen rendering, or no display for the viewer."""
 
@@ -47,6 +170,14 @@ class Camera:
     ) -> None:
         self.lookat, self.distance = np.asarray(lookat, dtype=float), float(distance)
         self.azimuth, self.elevation = float(azimuth), float(elevation)
+
+    @classmethod
+    def framing(cls, points: NDArray, azimuth: float = 150.0, elevation: float = -25.0) -> Camera:
+        """A camera that looks at the middle of ``points`` (k, 3) and sees all of them."""
+        points = np.atleast_2d(np.asarray(points, dtype=float))
+        lo, hi = points.min(axis=0), points.max(axis=0)
+        size = max(float(np.linalg.norm(hi - lo)), 0.3)
+        return cls((lo + hi) / 2.0, 1.6 * size + 0.4, azimuth, elevation)
 
     def mjv(self) -> mujoco.MjvCamera:
         """The camera as MuJoCo's ``MjvCamera``."""
