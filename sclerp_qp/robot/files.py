@@ -86,7 +86,9 @@ def load_robot(spec: str | Path, ee_site: str | None = None):
             raise InvalidInputError(f"ee_site is required with the model file {spec!r}")
         try:
             return Robot.from_mjcf(path, ee_site)
-        except InvalidRobotError:
+        except InvalidRobotError as exc:  # MuJoCo's compile errors span several lines
+            raise InvalidRobotError(_one_line(exc)) from exc
+        except InvalidInputError:
             raise
         except (TypeError, ValueError, OverflowError) as exc:
             raise InvalidRobotError(f"robot file {path.name}: {_one_line(exc)}") from exc
