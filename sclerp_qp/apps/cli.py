@@ -39,9 +39,10 @@ QUATERNION_TOLERANCE = 1e-3
 """A goal quaternion whose norm is within this of 1 is normalised; any other is refused."""
 
 FOLDER_POLICY = (
-    "An existing folder is written into (files of the same name are replaced, nothing is "
-    "deleted) if it is empty or holds an earlier sclerp-qp output; any other non-empty folder "
-    "is refused unless --force is given."
+    "An existing folder is written into if it is empty, holds an earlier sclerp-qp output or "
+    "what an interrupted run left; any other non-empty folder is refused unless --force is "
+    "given. Files are written atomically and summary.json last; of other files only those the "
+    "earlier summary.json listed and this run did not rewrite are deleted."
 )
 
 
@@ -68,7 +69,7 @@ def stage(message: str, bar: bool = False) -> Iterator[Callable[[Progress], None
             desc=f"  {message}",
             file=sys.stderr,
             disable=None,  # only on a terminal: tests and pipes stay clean
-            bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed} {postfix}",
+            bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}{postfix}",
             leave=True,
         )
         if not meter.disable:
@@ -631,7 +632,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     plan.add_argument("--ee", metavar="SITE", help="end-effector site (or body) of a model file")
     plan.add_argument(
-        "--start", required=True, metavar="Q1,Q2,...", help="start joint values (rad or m)"
+        "--start",
+        required=True,
+        metavar="Q1,Q2,...",
+        help="start joint values (rad or m); a first number may be negative",
     )
     plan.add_argument(
         "--goal",
@@ -640,7 +644,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="X,Y,Z,QW,QX,QY,QZ",
         help="a goal pose: position (m) and scalar-first unit quaternion; repeat for a sequence. "
         f"A quaternion of norm 1 within {QUATERNION_TOLERANCE:g} is normalised, any other is "
-        "refused. Write --goal=-0.1,... when the first number is negative",
+        "refused. A first number may be negative (--goal -0.1,... or --goal=-0.1,...)",
     )
     plan.add_argument(
         "--obstacle",

@@ -381,7 +381,8 @@ def test_help_states_the_folder_and_quaternion_policies(capsys):
         with pytest.raises(SystemExit):
             cli.main([sub, "--help"])
         text = " ".join(capsys.readouterr().out.split())
-        assert "refused unless --force" in text and "nothing is deleted" in text
+        assert "refused unless --force" in text and "interrupted run" in text
+        assert "summary.json last" in text
     with pytest.raises(SystemExit):
         cli.main(["plan", "--help"])
     text = " ".join(capsys.readouterr().out.split())
