@@ -1,7 +1,9 @@
 """The ``sclerp-qp`` command.
 
-Every subcommand turns the package's input errors into one line on stderr and exit code 2; slow
-steps report their progress on stderr, results go to stdout.
+Every subcommand turns the package's input errors into one line on stderr and exit code 2; a run
+whose ``qp`` moves (or the moves of the one method asked for) did not all succeed exits with 1,
+naming them on stderr. Slow steps report their progress on stderr (a tqdm bar on a terminal),
+results go to stdout.
 """
 
 from __future__ import annotations

@@ -205,6 +205,14 @@ def _our_name(name: str) -> bool:
     return TEMP_MARK in name or _OUTPUT_NAME.fullmatch(name) is not None
 
 
+def _inside(relative: str) -> bool:
+    """True for a relative path of our output names that stays inside the folder."""
+    parts = Path(relative).parts
+    if parts == ("comparison.png",):
+        return True
+    return len(parts) == 2 and parts[0] in _METHOD_FOLDERS and _our_name(parts[1])
+
+
 def _is_interrupted_output(path: Path) -> bool:
     """A folder left by an interrupted run: no summary.json, only names our outputs use."""
     for entry in path.iterdir():
@@ -247,7 +255,7 @@ def read_previous(out_dir: Path) -> Previous:
     if not isinstance(listed, list):  # written before summaries listed their files
         moves = summary.get("moves") if isinstance(summary.get("moves"), list) else []
         listed = [m.get(k) for m in moves if isinstance(m, dict) for k in ("csv", "timed_csv")]
-    listed = {f for f in listed if isinstance(f, str) and f and ".." not in Path(f).parts}
+    listed = {f for f in listed if isinstance(f, str) and _inside(f)}
     (out_dir / "summary.json").unlink()
     return Previous(frozenset(listed), frozenset())
 

@@ -248,3 +248,18 @@ def test_the_progress_bar_stays_off_a_pipe(capsys):
         pass
     err = capsys.readouterr().err
     assert report is None and "%|" not in err and "planning" in err
+
+
+def test_a_rerun_deletes_only_our_files_inside_the_folder(tmp_path, capsys):
+    out, victim = tmp_path / "out", tmp_path / "victim.csv"
+    victim.write_text("keep")
+    (out / "qp").mkdir(parents=True)
+    (out / "qp" / "notes.txt").write_text("keep")
+    listed = [str(victim), "../victim.csv", "qp/notes.txt", "qp/goal5.csv"]
+    (out / "qp" / "goal5.csv").write_text("old")
+    summary = {"generator": "sclerp-qp", "files": listed, "moves": []}
+    (out / "summary.json").write_text(json.dumps(summary))
+    code, _, err = run([*SCARA, "--goal", REACHABLE, "--method", "qp", "--out", str(out)], capsys)
+    assert code == 0, err
+    assert victim.read_text() == "keep" and (out / "qp" / "notes.txt").read_text() == "keep"
+    assert not (out / "qp" / "goal5.csv").exists()
