@@ -229,7 +229,8 @@ class Previous(NamedTuple):
 
     Attributes:
         listed: Files (relative, POSIX) the earlier run's ``summary.json`` listed as its own.
-        unlisted: Files of our output names in a folder without a summary (an interrupted run).
+        unlisted: Files of our output names that no summary lists: left by an interrupted run,
+            or beside a summary written before summaries listed their files.
     """
 
     listed: frozenset[str]
@@ -252,12 +253,15 @@ def read_previous(out_dir: Path) -> Previous:
         files = [p for p in out_dir.rglob("*") if p.is_file() and TEMP_MARK not in p.name]
         return Previous(frozenset(), frozenset(p.relative_to(out_dir).as_posix() for p in files))
     listed = summary.get("files")
+    unlisted: set[str] = set()
     if not isinstance(listed, list):  # written before summaries listed their files
         moves = summary.get("moves") if isinstance(summary.get("moves"), list) else []
         listed = [m.get(k) for m in moves if isinstance(m, dict) for k in ("csv", "timed_csv")]
+        files = (p.relative_to(out_dir).as_posix() for p in out_dir.rglob("*") if p.is_file())
+        unlisted = {f for f in files if _inside(f)} - set(listed)
     listed = {f for f in listed if isinstance(f, str) and _inside(f)}
     (out_dir / "summary.json").unlink()
-    return Previous(frozenset(listed), frozenset())
+    return Previous(frozenset(listed), frozenset(unlisted))
 
 
 def pose_columns(poses: NDArray) -> NDArray[np.float64]:

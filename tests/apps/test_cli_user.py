@@ -263,3 +263,17 @@ def test_a_rerun_deletes_only_our_files_inside_the_folder(tmp_path, capsys):
     assert code == 0, err
     assert victim.read_text() == "keep" and (out / "qp" / "notes.txt").read_text() == "keep"
     assert not (out / "qp" / "goal5.csv").exists()
+
+
+def test_files_beside_an_old_summary_without_a_file_list_are_listed_stale(tmp_path, capsys):
+    out = tmp_path / "out"
+    (out / "qp").mkdir(parents=True)
+    (out / "qp" / "frame_1_goal1.png").write_bytes(b"old render")
+    (out / "qp" / "goal3.csv").write_text("old")
+    moves = [{"method": "qp", "move": "goal3", "csv": "qp/goal3.csv", "timed_csv": ""}]
+    (out / "summary.json").write_text(json.dumps({"generator": "sclerp-qp", "moves": moves}))
+    code, _, err = run([*SCARA, "--goal", REACHABLE, "--method", "qp", "--out", str(out)], capsys)
+    assert code == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["stale"] == ["qp/frame_1_goal1.png"]
+    assert not (out / "qp" / "goal3.csv").exists()
