@@ -34,7 +34,7 @@ from .geometry.screw import (
 from .ik.collision import ObstacleAvoidance
 from .planning.backends import BACKENDS
 from .planning.batch import plan_many
-from .planning.options import PlanOptions
+from .planning.options import PlanOptions, Progress
 from .planning.planner import METHODS, plan, plan_sequence
 from .planning.result import LimitViolation, PlanResult, Repair, Status
 from .robot import bundled as robots
@@ -61,6 +61,7 @@ __all__ = [
     "ObstacleAvoidance",
     "PlanOptions",
     "PlanResult",
+    "Progress",
     "Repair",
     "Robot",
     "SclerpQPError",

@@ -36,12 +36,13 @@ from .output import (
     MoveSummary,
     format_table,
     prepare_out_dir,
+    read_previous,
     write_figures,
     write_paths,
     write_summary,
     write_timed,
 )
-from .render import GIF_FRAME_SECONDS, RenderUnavailable, render_motion
+from .render import GIF_FRAME_SECONDS, RenderUnavailable, render_motion, scene_model
 from .scenes import scene_path
 from .timed import TimedMove, check_timing_options, time_moves, timeline, timing_summary
 
@@ -179,6 +180,7 @@ class DoorScene:
         self.data = mujoco.MjData(self.model)
         self._arm_adr = np.array([self._qpos_adr(j) for j in arm_joints])
         self._ee = self._id(mujoco.mjtObj.mjOBJ_SITE, ee_site, "site")
+        self.ee_site = ee_site
         self._handle = self._id(mujoco.mjtObj.mjOBJ_SITE, HANDLE_SITE, "site")
         self._hinge = self._id(mujoco.mjtObj.mjOBJ_JOINT, HINGE_JOINT, "joint")
         self._knob = self._id(mujoco.mjtObj.mjOBJ_JOINT, KNOB_JOINT, "joint")
@@ -402,7 +404,9 @@ def run_door(
         render: Also write MuJoCo renders (skipped, with a note, where no OpenGL is available).
         force: Write into a non-empty folder that holds no earlier sclerp-qp output.
         progress: Called with a short message for each slow step; the step runs inside the
-            context manager it returns (the CLI shows the elapsed time on stderr).
+            context manager it returns (the CLI shows the elapsed time on stderr). Where the
+            context manager yields a callable, the planning passes it the planner's
+            :class:`~sclerp_qp.planning.options.Progress` (``PlanOptions.progress``).
         dt: Sampling step of the timed CSVs (s).
         velocity_scale: Fraction of the velocity limits the trajectories use, in (0, 1].
         acceleration_scale: Fraction of the acceleration limits, in (0, 1].
@@ -426,9 +430,12 @@ def run_door(
 
     results: dict[str, tuple[PlanResult, ...]] = {}
     for method in methods:
-        with stage(f"planning the {task.name} door task with {method} ({len(task.moves)} moves)"):
+        with stage(
+            f"planning the {task.name} door task with {method} ({len(task.moves)} moves)"
+        ) as report:
+            bar = {"progress": report} if callable(report) else {}
             results[method] = tuple(
-                plan_sequence(robot, task.q_start, task.goals, method=method, **options)
+                plan_sequence(robot, task.q_start, task.goals, method=method, **options, **bar)
             )
     gaps = {
         (method, move): scene.handle_gap(plan.q)
@@ -439,6 +446,7 @@ def run_door(
     scales = {"velocity_scale": velocity_scale, "acceleration_scale": acceleration_scale}
     with stage("timing the moves with toppra"):
         timed = {m: time_moves(robot, plans, **scales) for m, plans in results.items()}
+    previous = read_previous(out)
     with stage("writing CSVs and figures"):
         summaries = write_paths(out, robot.names, task.move_names, results)
         files = [out / s.csv for s in summaries]
@@ -458,6 +466,8 @@ def run_door(
         write_summary(
             out,
             summaries,
+            files,
+            previous,
             task=task.name,
             robot="baxter",
             joints=list(robot.names),
@@ -512,6 +522,9 @@ def render_door(
     """
     files = []
     labels = ["start", *task.move_names]
+    # The seed's poses put the hand into the leaf: drawn translucent, the hand stays in view.
+    spec = mujoco.MjSpec.from_file(str(scene.path))
+    model = scene_model(spec, scene.ee_site, task.goals, translucent=("door_leaf",))
     for method, plans in results.items():
         rows = door_playback(scene, task, plans)
         keys = [0, *(np.cumsum([p.rows for p in plans]) - 1).tolist()]
@@ -520,7 +533,7 @@ def render_door(
             qpos = door_qpos(scene, [task.move_names[k] for k in move], q)
             ends = [int(np.argmin(np.abs(t - s))) for s in starts[1:]] + [len(t) - 1]
             files += render_motion(
-                scene.model,
+                model,
                 qpos,
                 [0, *ends],
                 labels,
@@ -529,7 +542,7 @@ def render_door(
                 stills=rows[keys],
             )
             continue
-        files += render_motion(scene.model, rows, keys, labels, out_dir / method)
+        files += render_motion(model, rows, keys, labels, out_dir / method)
     return files
 
 

@@ -27,7 +27,6 @@ import json
 import os
 import platform
 import subprocess
-import sys
 import time
 import warnings
 import zlib
@@ -48,6 +47,7 @@ from ...planning.planner import plan
 from ...robot import bundled as robots
 from ...robot.robot import Robot
 from . import _table
+from ._progress import CaseBar
 from .stock_mink import stock_mink_path
 
 SETS = ("global", "local")
@@ -354,11 +354,15 @@ def run(
         for case in make_cases(robot, arm, case_set, count)
     ]
 
+    bar = CaseBar("bench plan", len(jobs))
+
     def progress(done: int, total: int) -> None:
+        bar.step("cases")
         if done % 10 == 0 or done == total:
-            _progress(f"{done}/{total} cases", t0)
+            bar.log(f"{done}/{total} cases")
 
     outcomes = map_jobs(_run_case, arms, jobs, _lost_case, backend, workers, progress, address)
+    bar.close()
     summaries: list[ColumnSummary] = []
     failures: list[Failure] = []
     for arm in arms:
@@ -467,10 +471,6 @@ _FAILURES = "<one line per failed case>"
 def _rounded(fields: dict) -> dict:
     """Floats to 4 significant digits: the JSON's failure list stays small and readable."""
     return {k: float(f"{v:.4g}") if isinstance(v, float) else v for k, v in fields.items()}
-
-
-def _progress(message: str, t0: float) -> None:
-    print(f"[bench plan {time.perf_counter() - t0:7.1f} s] {message}", file=sys.stderr, flush=True)
 
 
 # --- output -----------------------------------------------------------------------------------
