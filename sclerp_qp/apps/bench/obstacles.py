@@ -45,7 +45,7 @@ from ...robot.obstacles import Sphere
 from ...robot.robot import Robot
 from . import _table
 from ._progress import CaseBar
-from .plan import Case, make_cases, score
+from .plan import Case, Run, make_cases, score
 
 SETS = ("midpoint", "link")
 """Where the ball sits: on the hand's screw path, or on the middle link's unobstructed path."""
@@ -187,7 +187,7 @@ def run_case(robot: Robot, ball_case: BallCase) -> dict[str, Outcome]:
         t0 = time.perf_counter()
         res = plan(robot, case.q_start, case.T_goal, method, obstacles=obstacles)
         seconds = time.perf_counter() - t0
-        fk = score(robot, case, res.q, res.success, str(res.status), seconds)
+        fk = score(robot, case, Run(res.q, res.success, str(res.status), seconds))
         clearance = float(judge.path_clearance(res.q).per_row.min())
         out[column] = Outcome(
             success=fk.success and clearance >= CLEARANCE - CLEARANCE_TOLERANCE,

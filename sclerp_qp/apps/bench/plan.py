@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 
 from ...errors import InvalidInputError
 from ...planning.backends import check_backend, map_jobs
-from ...planning.evaluate import PathMetrics, evaluate_path
+from ...planning.evaluate import PathMetrics, combined_screw_deviation, evaluate_path
 from ...planning.planner import plan
 from ...robot import bundled as robots
 from ...robot.robot import Robot
@@ -53,8 +53,12 @@ from .stock_mink import stock_mink_path
 SETS = ("global", "local")
 """The case sets: a goal anywhere in the workspace, or a short move."""
 
-COLUMNS = ("pinv", "qp (daqp)", "qp (osqp)", "mink loop")
-"""The planners compared, in table order."""
+ROW_REPAIRS = ("null_space", "damped", "blend", "joint_space")
+"""The repairs of the planner before the whole-path repair (``repairs=ROW_REPAIRS``)."""
+
+COLUMNS = ("pinv", "qp (daqp)", "qp (row repairs)", "qp (osqp)", "mink loop")
+"""The planners compared, in table order; ``qp (row repairs)`` is qp (daqp) without the ``path``
+repair, the planner as it was before it (the before-and-after of the global moves)."""
 
 BASELINE = "mink loop"
 """The column the time ratios divide by."""
@@ -129,6 +133,10 @@ class CaseResult:
         deviation_orientation: Largest angle of a row from the screw path (rad).
         seconds: Wall-clock time of the call.
         rows: Rows of the path.
+        deviation_combined: Largest combined distance of a row from the screw path, position +
+            0.1 m/rad orientation at the jointly nearest point (m-eq).
+        repair: The planner's repair (``"none"`` for the stock loop and pinv).
+        forced: ``(tau_from, tau_to, distance m-eq)`` of ``res.screw_leaves_reach``, or None.
     """
 
     success: bool
@@ -143,6 +151,9 @@ class CaseResult:
     deviation_orientation: float
     seconds: float
     rows: int
+    deviation_combined: float = float("nan")
+    repair: str = "none"
+    forced: tuple[float, float, float] | None = None
 
     @property
     def false_claim(self) -> bool:
@@ -167,6 +178,8 @@ class ColumnSummary:
         deviation_mm_p90: 90th percentile of the position deviation (mm).
         deviation_rad_median: Median of the cases' orientation deviation (rad).
         deviation_rad_p90: 90th percentile of the orientation deviation (rad).
+        combined_mm_median: Median of the cases' combined deviation (mm-eq).
+        combined_mm_p90: Its 90th percentile (mm-eq).
         ms_median: Median time per case (ms).
         rows_median: Median rows per case.
         time_ratio: Median over the cases of this column's time / the stock loop's time.
@@ -184,6 +197,8 @@ class ColumnSummary:
     deviation_mm_p90: float
     deviation_rad_median: float
     deviation_rad_p90: float
+    combined_mm_median: float
+    combined_mm_p90: float
     ms_median: float
     rows_median: float
     time_ratio: float
@@ -194,27 +209,51 @@ class ColumnSummary:
         return self.success / self.cases
 
 
-Runner = Callable[[Robot, NDArray, NDArray], tuple[NDArray, bool | None, str, float]]
-"""A column: ``(robot, q_start, T_goal) -> (rows, claimed success, status, seconds)``."""
+class Run(NamedTuple):
+    """What a column returns on one case (figures are recomputed from ``rows`` by :func:`score`).
+
+    Attributes:
+        rows: The joint path.
+        claimed: The planner's own success, or None (the stock loop claims none).
+        status: The planner's status.
+        seconds: Wall-clock time of the call.
+        repair: The repair the planner used.
+        forced: ``res.screw_leaves_reach`` as ``(tau_from, tau_to, distance)``, or None.
+    """
+
+    rows: NDArray
+    claimed: bool | None
+    status: str
+    seconds: float
+    repair: str = "none"
+    forced: tuple[float, float, float] | None = None
 
 
-def _planner(method: str, solver: str) -> Runner:
-    def run(robot: Robot, q_start: NDArray, T_goal: NDArray):
+Runner = Callable[[Robot, NDArray, NDArray], Run]
+"""A column: ``(robot, q_start, T_goal) -> Run``."""
+
+
+def _planner(method: str, solver: str, **options: object) -> Runner:
+    def run(robot: Robot, q_start: NDArray, T_goal: NDArray) -> Run:
         t0 = time.perf_counter()
-        res = plan(robot, q_start, T_goal, method=method, solver=solver)
-        return res.q, bool(res.success), str(res.status), time.perf_counter() - t0
+        res = plan(robot, q_start, T_goal, method=method, solver=solver, **options)
+        seconds = time.perf_counter() - t0
+        f = res.screw_leaves_reach
+        forced = None if f is None else (*f.tau_range, f.distance)
+        return Run(res.q, bool(res.success), str(res.status), seconds, str(res.repair), forced)
 
     return run
 
 
-def _stock(robot: Robot, q_start: NDArray, T_goal: NDArray):
+def _stock(robot: Robot, q_start: NDArray, T_goal: NDArray) -> Run:
     path = stock_mink_path(robot, q_start, T_goal, solver="daqp")
-    return path.q, None, "qp_failed" if path.failed else "ran", path.seconds
+    return Run(path.q, None, "qp_failed" if path.failed else "ran", path.seconds)
 
 
 RUNNERS: dict[str, Runner] = {
     "pinv": _planner("pinv", "daqp"),
     "qp (daqp)": _planner("qp", "daqp"),
+    "qp (row repairs)": _planner("qp", "daqp", repairs=ROW_REPAIRS),
     "qp (osqp)": _planner("qp", "osqp"),
     "mink loop": _stock,
 }
@@ -243,16 +282,11 @@ def make_cases(robot: Robot, arm: str, case_set: str, count: int) -> list[Case]:
 # --- one case ---------------------------------------------------------------------------------
 
 
-def score(
-    robot: Robot,
-    case: Case,
-    rows: NDArray,
-    claimed: bool | None,
-    status: str,
-    seconds: float,
-) -> CaseResult:
-    """Judge a path of ``case`` by forward kinematics from its ``rows``."""
-    m: PathMetrics = evaluate_path(robot, rows, robot.fk(case.q_start), case.T_goal)
+def score(robot: Robot, case: Case, run: Run) -> CaseResult:
+    """Judge a path of ``case`` by forward kinematics from its rows."""
+    rows = run.rows
+    T_start = robot.fk(case.q_start)
+    m: PathMetrics = evaluate_path(robot, rows, T_start, case.T_goal)
     success = (
         m.reached(POSITION_TOLERANCE, ORIENTATION_TOLERANCE)
         and m.max_limit_violation <= LIMIT_TOLERANCE
@@ -261,8 +295,8 @@ def score(
     )
     return CaseResult(
         success=bool(success),
-        claimed=claimed,
-        status=status,
+        claimed=run.claimed,
+        status=run.status,
         outside_limits=m.max_limit_violation > LIMIT_TOLERANCE,
         final_position_error=m.final_position_error,
         final_orientation_error=m.final_orientation_error,
@@ -270,8 +304,11 @@ def score(
         max_joint_step=m.max_joint_step,
         deviation_position=m.max_deviation_position,
         deviation_orientation=m.max_deviation_orientation,
-        seconds=seconds,
+        seconds=run.seconds,
         rows=int(rows.shape[0]),
+        deviation_combined=combined_screw_deviation(m.poses, T_start, case.T_goal),
+        repair=run.repair,
+        forced=run.forced,
     )
 
 
@@ -281,6 +318,7 @@ def summarize(
     """The table line of ``column``; ``baseline`` holds the stock loop's seconds, case by case."""
     dev_p = np.array([r.deviation_position for r in results]) * 1e3
     dev_r = np.array([r.deviation_orientation for r in results])
+    dev_c = np.array([r.deviation_combined for r in results]) * 1e3
     seconds = np.array([r.seconds for r in results])
     return ColumnSummary(
         arm=arm,
@@ -295,6 +333,8 @@ def summarize(
         deviation_mm_p90=float(np.percentile(dev_p, 90)),
         deviation_rad_median=float(np.median(dev_r)),
         deviation_rad_p90=float(np.percentile(dev_r, 90)),
+        combined_mm_median=float(np.median(dev_c)),
+        combined_mm_p90=float(np.percentile(dev_c, 90)),
         ms_median=float(np.median(seconds) * 1e3),
         rows_median=float(np.median([r.rows for r in results])),
         time_ratio=float(np.median(seconds / np.asarray(baseline[: len(results)]))),
@@ -384,7 +424,22 @@ def run(
     table = markdown_table(summaries)
     header = _header(command, count, osqp_count, seconds, backend, workers)
     notes = _excursions(summaries)
-    text = "\n".join([*header, "", table, "", notes, "", *target_lines(summaries), ""])
+    text = "\n".join(
+        [
+            *header,
+            "",
+            table,
+            "",
+            notes,
+            "",
+            *target_lines(summaries),
+            "",
+            *repair_lines(jobs, outcomes),
+            "",
+            *forced_lines(jobs, outcomes),
+            "",
+        ]
+    )
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "benchmark.md").write_text(text)
@@ -438,10 +493,8 @@ def _run_case(arms: dict[str, Robot], job: _Job) -> dict[str, CaseResult]:
         for column in COLUMNS:
             if column == "qp (osqp)" and not job.osqp:
                 continue
-            rows, claimed, status, seconds = RUNNERS[column](
-                robot, job.case.q_start, job.case.T_goal
-            )
-            out[column] = score(robot, job.case, rows, claimed, status, seconds)
+            run = RUNNERS[column](robot, job.case.q_start, job.case.T_goal)
+            out[column] = score(robot, job.case, run)
     return out
 
 
@@ -486,6 +539,8 @@ TABLE_COLUMNS = (
     "dev. p90 (mm)",
     "dev. median (rad)",
     "dev. p90 (rad)",
+    "comb. median (mm)",
+    "comb. p90 (mm)",
     "ms / case",
     "rows / case",
     "time / mink",
@@ -510,6 +565,8 @@ def _cells(s: ColumnSummary) -> list[str]:
         f"{s.deviation_mm_p90:.3g}",
         f"{s.deviation_rad_median:.3g}",
         f"{s.deviation_rad_p90:.3g}",
+        f"{s.combined_mm_median:.3g}",
+        f"{s.combined_mm_p90:.3g}",
         f"{s.ms_median:.1f}",
         f"{s.rows_median:.0f}",
         "1" if s.column == BASELINE else f"{s.time_ratio:.2f}",
@@ -531,7 +588,12 @@ def _excursions(summaries: Sequence[ColumnSummary]) -> str:
 
 
 def target_lines(summaries: Sequence[ColumnSummary]) -> list[str]:
-    """The issue's targets for the ``qp`` columns, met or missed, with the numbers."""
+    """The issue's targets for the ``qp`` columns, met or missed, with the numbers.
+
+    Global moves: median deviation <= 5 mm, p90 <= 100 mm and never above the stock loop's p90,
+    combined median <= 10 mm-eq, time <= 1.0x the stock loop. Local moves: median <= 0.5 mm,
+    p90 <= 2 mm, time <= 0.4x.
+    """
     columns = (
         "arm",
         "set",
@@ -540,8 +602,9 @@ def target_lines(summaries: Sequence[ColumnSummary]) -> list[str]:
         "0 outside limits",
         "0 false success",
         "deviation",
-        "time <= 0.5x mink",
+        "time",
     )
+    mink = {(s.arm, s.set): s for s in summaries if s.column == BASELINE}
     rows = []
 
     def mark(ok: bool, text: str) -> str:
@@ -553,9 +616,20 @@ def target_lines(summaries: Sequence[ColumnSummary]) -> list[str]:
         if s.set == "local":
             dev_ok = s.deviation_mm_median <= 0.5 and s.deviation_mm_p90 <= 2.0
             dev = f"median {s.deviation_mm_median:.3g} <= 0.5 mm, p90 {s.deviation_mm_p90:.3g} <= 2"
+            limit = 0.4
         else:
-            dev_ok = s.deviation_mm_median <= 10.0
-            dev = f"median {s.deviation_mm_median:.3g} <= 10 mm"
+            p90_mink = mink[(s.arm, s.set)].deviation_mm_p90
+            dev_ok = (
+                s.deviation_mm_median <= 5.0
+                and s.deviation_mm_p90 <= min(100.0, p90_mink)
+                and s.combined_mm_median <= 10.0
+            )
+            dev = (
+                f"median {s.deviation_mm_median:.3g} <= 5 mm, p90 {s.deviation_mm_p90:.3g} <= "
+                f"100 and <= mink's {p90_mink:.3g}, combined median {s.combined_mm_median:.3g} "
+                "<= 10"
+            )
+            limit = 1.0
         cells = [
             s.arm,
             s.set,
@@ -564,11 +638,94 @@ def target_lines(summaries: Sequence[ColumnSummary]) -> list[str]:
             mark(s.outside_limits == 0, str(s.outside_limits)),
             mark(s.false_claims == 0, str(s.false_claims)),
             mark(dev_ok, dev),
-            mark(s.time_ratio <= 0.5, f"{s.time_ratio:.2f}x"),
+            mark(s.time_ratio <= limit, f"{s.time_ratio:.2f}x <= {limit}x mink"),
         ]
         rows.append(cells)
     table = _table.markdown_table(columns, rows, text_columns=len(columns))
     return ["## Targets (qp columns)", "", *table.splitlines()]
+
+
+def repair_lines(jobs: Sequence[_Job], outcomes: Sequence[dict[str, CaseResult]]) -> list[str]:
+    """Global moves before and after the path repair: ``qp (row repairs)`` against qp (daqp)."""
+    columns = (
+        "arm",
+        "repaired cases",
+        "dev. median / p90 (mm): rows only → with path",
+        "comb. median / p90 (mm-eq): rows only → with path",
+        "cases worse",
+        "ms / case: rows only → with path",
+    )
+    table = []
+    for arm in robots.BUNDLED:
+        pairs = [
+            (o["qp (row repairs)"], o["qp (daqp)"])
+            for j, o in zip(jobs, outcomes, strict=True)
+            if j.case.arm == arm and j.case.set == "global"
+        ]
+        if not pairs:
+            continue
+        before, after = zip(*pairs, strict=True)
+
+        def stats(results: Sequence[CaseResult], field: str) -> str:
+            v = np.array([getattr(r, field) for r in results]) * 1e3
+            return f"{np.median(v):.3g} / {np.percentile(v, 90):.3g}"
+
+        worse = sum(
+            b.success and a.success and a.deviation_combined > b.deviation_combined + 1e-6
+            for b, a in pairs
+        )
+        ms_b = np.median([r.seconds for r in before]) * 1e3
+        ms_a = np.median([r.seconds for r in after]) * 1e3
+        table.append(
+            [
+                arm,
+                str(sum(r.repair != "none" for r in before)),
+                f"{stats(before, 'deviation_position')} → {stats(after, 'deviation_position')}",
+                f"{stats(before, 'deviation_combined')} → {stats(after, 'deviation_combined')}",
+                str(worse),
+                f"{ms_b:.0f} → {ms_a:.0f}",
+            ]
+        )
+    text = _table.markdown_table(columns, table, text_columns=len(columns))
+    return [
+        "## Global moves: the row-by-row repairs against the path repair",
+        "",
+        "*rows only*: `repairs=ROW_REPAIRS` (null_space, damped, blend, joint_space), the planner "
+        "before the path repair; *with path*: the default. *cases worse*: cases where the "
+        "default's combined deviation exceeds the rows-only one (both succeeding).",
+        "",
+        *text.splitlines(),
+    ]
+
+
+def forced_lines(jobs: Sequence[_Job], outcomes: Sequence[dict[str, CaseResult]]) -> list[str]:
+    """The qp (daqp) cases whose screw leaves the poses reachable inside the limits."""
+    columns = ("arm", "set", "case", "tau range", "forced (mm-eq)", "path's comb. dev. (mm-eq)")
+    table = []
+    for job, outcome in zip(jobs, outcomes, strict=True):
+        r = outcome.get("qp (daqp)")
+        if r is None or r.forced is None:
+            continue
+        a, b, distance = r.forced
+        table.append(
+            [
+                job.case.arm,
+                job.case.set,
+                str(job.case.index),
+                f"{a:.2f}–{b:.2f}",
+                f"{distance * 1e3:.1f}",
+                f"{r.deviation_combined * 1e3:.1f}",
+            ]
+        )
+    text = _table.markdown_table(columns, table, text_columns=4) if table else "(none)"
+    return [
+        "## Forced deviation (qp (daqp))",
+        "",
+        "Cases where no configuration inside the limits was found reaching part of the screw "
+        "(`res.screw_leaves_reach`): that part of the deviation is forced by the limits.",
+        "",
+        *text.splitlines(),
+    ]
 
 
 def _header(
