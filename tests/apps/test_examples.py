@@ -5,9 +5,11 @@ from __future__ import annotations
 import runpy
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
+import sclerp_qp as sq
 from sclerp_qp.apps.output import read_csv
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
@@ -45,7 +47,26 @@ def test_custom_robot_reaches_its_goals(tmp_path):
     assert (tmp_path / "qp" / "joints.png").is_file()
 
 
-@pytest.mark.parametrize("name", ["door_opening", "compare_pinv_qp", "custom_robot"])
+@pytest.mark.parametrize("name", ["door_opening", "compare_pinv_qp", "custom_robot", "mink_tasks"])
 def test_examples_default_to_results(name):
     source = (EXAMPLES / f"{name}.py").read_text()
     assert f'"results/examples/{name}"' in source
+
+
+def test_mink_tasks_keeps_the_users_limits_on_every_row(tmp_path):
+    module = runpy.run_path(str(EXAMPLES / "mink_tasks.py"), run_name="example")
+    results = module["main"](str(tmp_path))
+    robot = sq.robots.baxter()
+    data = mujoco.MjData(robot.model)
+    joint = robot.model.joint("e1").id
+    for plan in results["limited"]:
+        assert str(plan.status) == "reached"
+        np.testing.assert_allclose(robot.fk(plan.q[-1])[:3, 3], plan.T_goal[:3, 3], atol=1e-4)
+        assert np.abs(np.diff(plan.q[:, :2], axis=0)).max() <= module["SHOULDER_STEP"] + 1e-9
+        for q in plan.q:
+            data.qpos[:] = q
+            mujoco.mj_kinematics(robot.model, data)
+            assert data.xanchor[joint][2] <= module["SHELF"] + 1e-3  # linearised over a row
+    free = results["free"]
+    assert max(np.abs(np.diff(p.q[:, :2], axis=0)).max() for p in free) > module["SHOULDER_STEP"]
+    assert (tmp_path / "mink_tasks.png").is_file()
