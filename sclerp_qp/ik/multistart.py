@@ -81,7 +81,7 @@ def solve_ik(
         ep, ew = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
         error = ep + 0.1 * ew
         stalled = 0 if error < 0.99 * best_error else stalled + 1
-        if error < best_error:
+        if best is None or error < best_error:  # an overflowing error (inf) is still an iterate
             best, best_error = IkSolution(q.copy(), ep, ew), error
         if ep <= position_tolerance and ew <= orientation_tolerance:
             break

@@ -12,7 +12,7 @@ import numpy as np
 import qpsolvers
 from numpy.typing import NDArray
 
-from ..errors import UnknownChoiceError
+from ..errors import InvalidInputError, UnknownChoiceError
 
 
 class InequalityRows(Protocol):
@@ -45,6 +45,36 @@ class QpWeights:
     def task(self) -> NDArray:
         """The diagonal of the task weight ``W`` (6,): position, then orientation."""
         return np.array([self.position] * 3 + [self.orientation] * 3)
+
+
+def check_rows(G: object, h: object, n: int, source: str) -> tuple[NDArray, NDArray]:
+    """Return ``G dq <= h`` as float arrays of shapes (m, n) and (m,), else raise naming ``source``.
+
+    The QP solvers are C code that reads ``G`` and ``h`` by the sizes they are told: a wrong shape
+    would crash the process (``free(): invalid pointer``), so every caller checks first.
+
+    Args:
+        G: The constraint matrix, (m, n).
+        h: The right-hand side, (m,).
+        n: The number of joints (QP variables).
+        source: What made the rows (a limit's name), for the message.
+
+    Raises:
+        InvalidInputError: For any other shape, a non-numeric or a NaN entry (``h`` may be +inf).
+    """
+    try:
+        G = np.asarray(G, dtype=float)
+        h = np.asarray(h, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"{source}: G and h must be numeric arrays ({exc})") from exc
+    if G.ndim != 2 or G.shape[1] != n or h.shape != (G.shape[0],):
+        raise InvalidInputError(
+            f"{source}: the rows G dq <= h must have G of shape (m, {n}) and h of shape (m,) "
+            f"for {n} joints, got G {G.shape} and h {h.shape}"
+        )
+    if not (np.all(np.isfinite(G)) and not np.any(np.isnan(h))):
+        raise InvalidInputError(f"{source}: G must be finite and h free of NaN")
+    return G, h
 
 
 def qp_step(
@@ -86,6 +116,8 @@ def qp_step(
         The joint displacement ``dq``, or None if the solver found no solution.
     """
     n = J.shape[1]
+    if G is not None:
+        G, h = check_rows(G, h, n, "qp_step rows")
     w = weights.task
     WJ = w[:, None] * J
     H = WJ.T @ WJ
@@ -121,11 +153,12 @@ def _solve_daqp(
 ) -> NDArray | None:
     """DAQP called directly: the box as simple bounds, ``G dq <= h`` as general rows."""
     n = H.shape[0]
-    if G is None or len(G) == 0:
+    if G is None or (np.size(G) == 0 and np.size(h) == 0):
         A = _NO_ROWS[n] if n < len(_NO_ROWS) else np.zeros((0, n))
         bu, bl = ub, lb
     else:
-        A = np.ascontiguousarray(G, dtype=float)
+        G, h = check_rows(G, h, n, "daqp rows")
+        A = np.ascontiguousarray(G)
         bu = np.concatenate([ub, h])
         bl = np.concatenate([lb, np.full(len(h), -1e30)])
     sense = np.zeros(len(bu), dtype=np.intc)
@@ -180,6 +213,8 @@ class LegacyRowQP:
 
         T, J_s = self.robot.kinematics(q)
         G, h = self.inequalities(q) or (None, None)
+        if G is not None:
+            G, h = check_rows(G, h, len(q), f"the rows of {type(self.rows).__name__}")
         return qp_step(
             point_jacobian(T, J_s),
             pose_error(T, T_target),

@@ -8,6 +8,7 @@ from typing import NamedTuple, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import InvalidInputError
 from ..ik.multistart import IkSolution
 from ..ik.qp import QpWeights
 from ..robot.kinematic import Kinematic
@@ -31,6 +32,57 @@ class RowSolver(Protocol):
     def inequalities(self, q: NDArray) -> tuple[NDArray, NDArray] | None: ...
 
 
+PLAN_BUDGET = 4
+"""A ``qp`` plan spends at most ``PLAN_BUDGET * max_iterations`` QP solves over all its attempts."""
+
+MIN_JOINT_STEP = 1e-6
+"""The smallest per-row step (rad or m) a joint may get from ``max_step`` and the speed limits."""
+
+
+class BudgetExhausted(Exception):
+    """Raised inside a plan when its QP solves are spent; the plan ends as ``max_iterations``."""
+
+
+class BudgetedRow:
+    """A :class:`RowSolver` that counts QP solves and raises :class:`BudgetExhausted` past a limit.
+
+    Every QP of a ``qp`` plan goes through its row solver, so this one counter ends every loop of
+    the tracker and the repairs, whatever their own bounds.
+
+    Args:
+        row: The row solver to count.
+        solves: The most solves allowed.
+    """
+
+    def __init__(self, row: RowSolver, solves: int) -> None:
+        self.row = row
+        self.left = int(solves)
+
+    @property
+    def exhausted(self) -> bool:
+        """True once every solve is spent."""
+        return self.left <= 0
+
+    def solve(
+        self,
+        q: NDArray,
+        T_target: NDArray,
+        lo: NDArray,
+        hi: NDArray,
+        posture: NDArray | None = None,
+        weights: QpWeights | None = None,
+    ) -> NDArray | None:
+        """The wrapped solve, or :class:`BudgetExhausted` when the budget is spent."""
+        if self.left <= 0:
+            raise BudgetExhausted
+        self.left -= 1
+        return self.row.solve(q, T_target, lo, hi, posture, weights)
+
+    def inequalities(self, q: NDArray) -> tuple[NDArray, NDArray] | None:
+        """The wrapped solver's extra rows."""
+        return self.row.inequalities(q)
+
+
 class RowBox(NamedTuple):
     """The joint box of one row: the limits intersected with the step bound around the row."""
 
@@ -47,10 +99,23 @@ class Bounds(NamedTuple):
 
     @classmethod
     def of(cls, robot: Kinematic, max_step: float) -> Bounds:
-        """Joint i moves at most ``max_step * v_i / max(v)`` a row (v the velocity limits)."""
+        """Joint i moves at most ``max_step * v_i / max(v)`` a row (v the velocity limits).
+
+        Raises:
+            InvalidInputError: If a joint's step is below :data:`MIN_JOINT_STEP` (a tiny
+                ``max_step`` or velocity limits of very different sizes), naming both.
+        """
         v = np.asarray(robot.velocity_limits, dtype=float)
         margin = 1e-9 * (robot.upper - robot.lower)
-        return cls(robot.lower + margin, robot.upper - margin, max_step * v / v.max())
+        step = max_step * (v / v.max())
+        j = int(np.argmin(step))
+        if not step[j] >= MIN_JOINT_STEP:
+            raise InvalidInputError(
+                f"max_step = {max_step:g} and velocity_limits give joint {robot.names[j]!r} a "
+                f"step of {step[j]:.3g} a row, below {MIN_JOINT_STEP:g}; raise max_step or bring "
+                f"the velocity limits closer (ratio {v.max() / v[j]:.3g})"
+            )
+        return cls(robot.lower + margin, robot.upper - margin, step)
 
     def box(self, q: NDArray) -> RowBox:
         """The box of the row after ``q``: the limits intersected with the step around ``q``."""
@@ -92,3 +157,4 @@ class Outcome:
     note: str = ""
     closest: IkSolution | None = None
     exhausted: bool = False
+    diverged: bool = False

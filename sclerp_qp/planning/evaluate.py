@@ -18,6 +18,7 @@ from .result import LimitViolation
 
 _SAMPLES = 257
 _REFINE = 24
+_CHUNK = 256
 
 
 @dataclass(frozen=True)
@@ -76,6 +77,12 @@ def screw_deviation(poses: NDArray, T_start: NDArray, T_goal: NDArray) -> tuple[
     Returns:
         ``(max position deviation, max orientation deviation)``.
     """
+    if len(poses) > _CHUNK:  # the samples are (rows x 257 x 3 x 3): bound the memory
+        parts = [
+            screw_deviation(poses[i : i + _CHUNK], T_start, T_goal)
+            for i in range(0, len(poses), _CHUNK)
+        ]
+        return max(p for p, _ in parts), max(r for _, r in parts)
     motion = ScrewMotion.between(T_start, T_goal)
     taus = np.linspace(0.0, 1.0, _SAMPLES)
     path = motion.at(taus)

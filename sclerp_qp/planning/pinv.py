@@ -6,12 +6,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..geometry.dualquat import (
-    dq_conj,
-    dq_from_transform,
-    dq_mul,
-    dq_pow,
-    dq_to_pose,
-    dq_to_transform,
+    _dq_conj,
+    _dq_exp,
+    _dq_from_transform,
+    _dq_log,
+    _dq_mul,
+    _dq_to_pose,
+    _dq_to_transform,
 )
 from ..geometry.screw import get_schedule, screw_distance
 from ..geometry.se3 import pose_error
@@ -19,6 +20,10 @@ from ..geometry.so3 import hat
 from ..robot.kinematic import Kinematic
 from .context import Outcome
 from .options import PlanOptions
+
+DIVERGENCE_STEP = np.pi
+"""A ``pinv`` row that moves a joint farther than this (rad or m) means the iteration diverged
+(a singularity or a goal out of reach): the plan stops there with status ``diverged``."""
 
 
 def quat_rate_jacobian(Q: NDArray) -> NDArray:
@@ -55,14 +60,19 @@ def pinv_step(J_s: NDArray, gamma: NDArray, gamma_next: NDArray, beta: float = 1
 
 def _gamma(A: NDArray) -> NDArray:
     """The seed's ``gamma = [p; Q]`` of a unit dual quaternion."""
-    p, Q = dq_to_pose(A)
+    p, Q = _dq_to_pose(A)
     return np.concatenate([p, Q])
 
 
 def plan_pinv(robot: Kinematic, q0: NDArray, T_goal: NDArray, opts: PlanOptions) -> Outcome:
-    """The seed's steps 0-7; limits are not enforced (the result checks them)."""
+    """The seed's steps 0-7; limits are not enforced (the result checks them).
+
+    The iteration stops as diverged when a row would move a joint farther than
+    :data:`DIVERGENCE_STEP` or produce a non-finite value (the poses are combined unchecked, so a
+    goal far away cannot fail a unit-norm check on rounding).
+    """
     schedule = get_schedule(opts.schedule)
-    A_f = dq_from_transform(T_goal)
+    A_f = _dq_from_transform(T_goal)
     q = q0.copy()
     T = robot.kinematics(q)[0]
     initial = screw_distance(T, T_goal)
@@ -71,16 +81,25 @@ def plan_pinv(robot: Kinematic, q0: NDArray, T_goal: NDArray, opts: PlanOptions)
     for _ in range(opts.max_iterations):
         if close(T, T_goal, opts):
             return Outcome(rows, len(rows) - 1)
-        A = dq_from_transform(T)
-        A_next = dq_mul(A, dq_pow(dq_mul(dq_conj(A), A_f), tau))
+        A = _dq_from_transform(T)
+        A_next = _dq_mul(A, _dq_exp(tau * _dq_log(_dq_mul(_dq_conj(A), A_f))))
         gamma, gamma_next = _gamma(A), _gamma(A_next)
         if gamma[3:] @ gamma_next[3:] < 0.0:
             gamma_next[3:] *= -1.0
-        q = q + pinv_step(robot.kinematics(q)[1], gamma, gamma_next, opts.beta)
-        if not np.all(np.isfinite(q)):
-            note = "the pseudo-inverse step diverged (non-finite joint values)"
-            return Outcome(rows, len(rows) - 1, note=note)
-        step = screw_distance(T, dq_to_transform(A_next))
+        with np.errstate(all="ignore"):
+            dq = pinv_step(robot.kinematics(q)[1], gamma, gamma_next, opts.beta)
+        if not (np.all(np.isfinite(dq)) and np.isfinite(tau)):
+            note = f"the pseudo-inverse step diverged at row {len(rows)} (non-finite values)"
+            return Outcome(rows, len(rows) - 1, note=note, diverged=True)
+        j = int(np.argmax(np.abs(dq)))
+        if abs(dq[j]) > DIVERGENCE_STEP:
+            note = (
+                f"the pseudo-inverse step diverged at row {len(rows)}: joint {robot.names[j]!r} "
+                f"would move {dq[j]:.3g} in one row (more than {DIVERGENCE_STEP:.4g})"
+            )
+            return Outcome(rows, len(rows) - 1, note=note, diverged=True)
+        q = q + dq
+        step = screw_distance(T, _dq_to_transform(A_next))
         T = robot.kinematics(q)[0]
         rows.append(q.copy())
         tau = schedule.next_tau(tau, screw_distance(T, T_goal), initial, step)

@@ -31,13 +31,13 @@ from ..ik.multistart import IkSolution, goal_configurations, solve_ik
 from ..ik.qp import LegacyRowQP
 from ..robot.kinematic import Kinematic
 from ..robot.obstacles import check_obstacles
-from .context import Bounds, Outcome, PlanContext
+from .context import PLAN_BUDGET, Bounds, BudgetedRow, BudgetExhausted, Outcome, PlanContext
 from .evaluate import evaluate_path, screw_deviation
 from .options import PlanOptions
 from .pinv import plan_pinv
 from .repairs import REPAIRS, Candidate, RepairProblem
 from .result import PlanResult, Repair, Status
-from .tracker import joint_line, track
+from .tracker import Track, joint_line, track
 
 METHODS = ("qp", "pinv")
 
@@ -110,9 +110,12 @@ def _plan(
         outcome = plan_pinv(robot, q0, T_goal, opts)
     else:
         row = LegacyRowQP(robot, opts.weights, opts.solver, avoid)
+        row = BudgetedRow(row, PLAN_BUDGET * opts.max_iterations)
         bounds = Bounds.of(robot, opts.max_step)
         ctx = PlanContext(robot, opts, bounds, row, guarded=avoid is not None)
         outcome = _plan_qp(ctx, q0, T_goal)
+        # Every row inside the limits exactly (the QP box and joint lines stay there up to an ulp).
+        outcome.rows = list(np.clip(outcome.rows, robot.lower, robot.upper))
     return _result(robot, outcome, T_goal, method, opts, time.perf_counter() - t0, avoid)
 
 
@@ -155,7 +158,22 @@ def _plan_qp(ctx: PlanContext, q0: NDArray, T_goal: NDArray) -> Outcome:
         return Outcome(first.rows, iterations)
     note = f"the screw path is blocked at tau = {first.tau:.3f}"
     if not opts.repair or not opts.repairs:
-        return Outcome(first.rows, iterations, note=note + " (repair disabled)")
+        note += " (repair disabled)"
+        return Outcome(first.rows, iterations, note=note, exhausted=first.exhausted)
+    spent = Outcome(first.rows, PLAN_BUDGET * opts.max_iterations, exhausted=True)
+    if first.exhausted and getattr(ctx.row, "exhausted", False):
+        return spent
+    try:
+        return _repair(ctx, q0, T_start, T_goal, first, note)
+    except BudgetExhausted:  # the plan's QP budget ran out inside a repair
+        return spent
+
+
+def _repair(
+    ctx: PlanContext, q0: NDArray, T_start: NDArray, T_goal: NDArray, first: Track, note: str
+) -> Outcome:
+    """Repair the blocked ``first`` track (see the module docstring)."""
+    opts, iterations = ctx.opts, first.iterations
 
     q_stuck = first.rows[-1]
     solutions, closest = goal_configurations(
@@ -171,7 +189,8 @@ def _plan_qp(ctx: PlanContext, q0: NDArray, T_goal: NDArray) -> Outcome:
     if not solutions:
         if ctx.guarded:
             return Outcome(first.rows, iterations, note=note, closest=closest)
-        rows = first.rows + joint_line(q_stuck, closest.q, ctx.bounds.step)[1:]
+        line = joint_line(q_stuck, closest.q, ctx.bounds.step, opts.max_iterations)
+        rows = first.rows + line[1:]
         return Outcome(rows, iterations, Repair.JOINT_SPACE, note, closest)
     solutions = [s for s in solutions if ctx.admissible(s.q)]
     if not solutions:
@@ -199,7 +218,8 @@ def _plan_qp(ctx: PlanContext, q0: NDArray, T_goal: NDArray) -> Outcome:
         if deviation <= on_screw:
             break
     if best is None:
-        return Outcome(first.rows, iterations, note=note + "; no repair reached the goal")
+        note += "; no repair reached the goal"
+        return Outcome(first.rows, iterations, note=note, exhausted=first.exhausted)
     return Outcome(
         best.rows, iterations, best.repair, _joined(note, best.note) if best.note else ""
     )
@@ -230,12 +250,19 @@ def _result(
     note = out.note
     if m.reached(opts.position_tolerance, opts.orientation_tolerance):
         status = Status.JOINT_LIMITS_VIOLATED if m.violations else Status.REACHED
+    elif out.diverged:
+        status = Status.DIVERGED
     elif out.closest is not None:
         status = Status.UNREACHABLE
         note = _unreachable_note(robot, T_goal, out.closest, opts)
     elif out.exhausted:
         status = Status.MAX_ITERATIONS
-        note = f"the goal was not reached within {opts.max_iterations} iterations"
+        note = (
+            f"the goal was not reached within the iteration budget (max_iterations = "
+            f"{opts.max_iterations} QP solves a tracking attempt, {PLAN_BUDGET}x that a plan)"
+            if method == "qp"
+            else f"the goal was not reached within {opts.max_iterations} iterations"
+        )
     else:
         status = Status.STUCK
     if m.violations:

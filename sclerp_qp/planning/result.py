@@ -22,6 +22,8 @@ class Status(str, Enum):
             ends at the closest pose found.
         MAX_ITERATIONS: The iteration budget ran out before the goal was reached.
         BLOCKED: Obstacles block every path the planner tried (see ``PlanResult.message``).
+        DIVERGED: The ``pinv`` iteration diverged (a row would move a joint by more than pi, or
+            to a non-finite value); the path ends at the last row before it.
     """
 
     REACHED = "reached"
@@ -30,6 +32,7 @@ class Status(str, Enum):
     UNREACHABLE = "unreachable"
     MAX_ITERATIONS = "max_iterations"
     BLOCKED = "blocked"
+    DIVERGED = "diverged"
 
     def __str__(self) -> str:
         return self.value

@@ -18,10 +18,13 @@ from numpy.typing import NDArray
 from ..geometry.screw import ScrewMotion, screw_distance
 from ..geometry.se3 import point_jacobian, pose_error
 from ..ik.qp import QpWeights
-from .context import PlanContext, RowBox
+from .context import BudgetExhausted, PlanContext, RowBox
 
 ESCAPES = 6
 """Escape rows a blocked, steered tracker may take before it gives up."""
+
+MAX_SCREW_ROWS = 10**6
+"""The most rows :func:`screw_rows` plans along one screw (a goal absurdly far away)."""
 
 
 @dataclass
@@ -31,6 +34,7 @@ class Track:
     rows: list[NDArray]
     tau: float
     iterations: int
+    exhausted: bool = False
 
     @property
     def done(self) -> bool:
@@ -49,9 +53,11 @@ class Row(NamedTuple):
 
 
 def screw_rows(T_start: NDArray, T_goal: NDArray) -> int:
-    """Rows that put consecutive targets at most 1 cm and 0.03 rad apart."""
+    """Rows that put consecutive targets at most 1 cm and 0.03 rad apart (at most
+    :data:`MAX_SCREW_ROWS`; an overflowing distance counts as that many)."""
     dist = screw_distance(T_start, T_goal)
-    return int(np.ceil(max(1.0, dist.translation / 0.01, dist.angle / 0.03)))
+    rows = max(1.0, dist.translation / 0.01, dist.angle / 0.03)
+    return int(np.ceil(rows)) if rows < MAX_SCREW_ROWS else MAX_SCREW_ROWS
 
 
 def track(
@@ -67,6 +73,10 @@ def track(
     projected into the task's null space), and a blocked screw gets up to :data:`ESCAPES` escape
     rows: hold the current target while pulling the posture toward ``q_goal`` with a growing
     weight, which can get an arm out of a stretched or limit-pinned start.
+
+    Every row attempt costs at least one of ``max_iterations`` (a target reached without a solve
+    too), so the loop ends however small the tau increment; the plan's QP budget
+    (:class:`~.context.BudgetedRow`) ends it as ``exhausted``.
     """
     opts = ctx.opts
     tol_path = (opts.position_tolerance, opts.orientation_tolerance)
@@ -76,35 +86,38 @@ def track(
     dtau, escapes = dtau_max, 0
     q, tau, iterations = q0.copy(), 0.0, 0
     rows = [q.copy()]
-    if q_goal is not None:
-        rows += self_motion(ctx, q0, T_start, q_goal)
-        q = rows[-1].copy()
-    while tau < 1.0 and iterations < opts.max_iterations:
-        tau_next = min(1.0, tau + dtau)
-        box = ctx.bounds.box(q)
-        T_target = motion.at(tau_next)
-        tol = tol_goal if tau_next >= 1.0 else tol_path
-        row = reach(ctx, q, T_target, box, tol, q_goal)
-        if not row.ok and q_goal is not None:
-            row = reach(ctx, q, T_target, box, tol, None)
-        iterations += row.solves
-        if row.ok:
-            q, tau = row.q, tau_next
-            rows.append(q.copy())
-            dtau, escapes = min(dtau_max, 1.5 * dtau), 0
-        elif escapes and row.error_after < 0.9 * row.error_before:
-            q = row.q  # off the screw after an escape: a row that closes part of the gap
-            rows.append(q.copy())
-        elif dtau > dtau_max / 64.0:
-            dtau *= 0.5
-        elif q_goal is not None and escapes < ESCAPES:
-            q = escape(ctx, q, motion.at(tau), box, q_goal, 1e-3 * 2.0**escapes)
-            rows.append(q.copy())
-            iterations += 1
-            dtau, escapes = dtau_max, escapes + 1
-        else:
-            break
-    return Track(rows, tau, iterations)
+    try:
+        if q_goal is not None:
+            rows += self_motion(ctx, q0, T_start, q_goal)
+            q = rows[-1].copy()
+        while tau < 1.0 and iterations < opts.max_iterations:
+            tau_next = min(1.0, tau + dtau)
+            box = ctx.bounds.box(q)
+            T_target = motion.at(tau_next)
+            tol = tol_goal if tau_next >= 1.0 else tol_path
+            row = reach(ctx, q, T_target, box, tol, q_goal)
+            if not row.ok and q_goal is not None:
+                row = reach(ctx, q, T_target, box, tol, None)
+            iterations += max(1, row.solves)
+            if row.ok:
+                q, tau = row.q, tau_next
+                rows.append(q.copy())
+                dtau, escapes = min(dtau_max, 1.5 * dtau), 0
+            elif escapes and row.error_after < 0.9 * row.error_before:
+                q = row.q  # off the screw after an escape: a row that closes part of the gap
+                rows.append(q.copy())
+            elif dtau > dtau_max / 64.0:
+                dtau *= 0.5
+            elif q_goal is not None and escapes < ESCAPES:
+                q = escape(ctx, q, motion.at(tau), box, q_goal, 1e-3 * 2.0**escapes)
+                rows.append(q.copy())
+                iterations += 1
+                dtau, escapes = dtau_max, escapes + 1
+            else:
+                break
+    except BudgetExhausted:
+        return Track(rows, tau, iterations, exhausted=True)
+    return Track(rows, tau, iterations, exhausted=tau < 1.0 and iterations >= opts.max_iterations)
 
 
 def reach(
@@ -215,7 +228,18 @@ def null_space(J: NDArray, weights: QpWeights) -> NDArray:
     return np.eye(J.shape[1]) - Jw.T @ np.linalg.solve(Jw @ Jw.T + 1e-10 * np.eye(6), Jw)
 
 
-def joint_line(q_a: NDArray, q_b: NDArray, step: NDArray) -> list[NDArray]:
-    """Rows on the straight joint-space line from ``q_a`` to ``q_b``, each within ``step``."""
+def joint_line(
+    q_a: NDArray, q_b: NDArray, step: NDArray, max_rows: int | None = None
+) -> list[NDArray]:
+    """Rows on the straight joint-space line from ``q_a`` to ``q_b``, each within ``step``.
+
+    The rows end exactly at ``q_b`` and stay in the box spanned by ``q_a`` and ``q_b`` (so inside
+    any limits both satisfy; ``q_a + (q_b - q_a) * s`` alone can land an ulp outside). With
+    ``max_rows`` the line is cut after that many rows and does not reach ``q_b``.
+    """
     k = max(1, int(np.ceil(np.max(np.abs(q_b - q_a) / step))))
-    return [q_a + (q_b - q_a) * (i / k) for i in range(k + 1)]
+    lo, hi = np.minimum(q_a, q_b), np.maximum(q_a, q_b)
+    rows = [q_a.copy()]
+    for i in range(1, min(k, max_rows if max_rows is not None else k) + 1):
+        rows.append(q_b.copy() if i == k else np.clip(q_a + (q_b - q_a) * (i / k), lo, hi))
+    return rows

@@ -27,6 +27,8 @@ class JointSpaceRepair:
             return None
         q_stuck = problem.blocked.rows[-1]
         nearest = min(problem.goals, key=lambda s: float(np.abs(s.q - q_stuck).max()))
-        line = joint_line(q_stuck, nearest.q, problem.ctx.bounds.step)
+        ctx = problem.ctx
+        line = joint_line(q_stuck, nearest.q, ctx.bounds.step, ctx.opts.max_iterations)
         note = "finished with a joint-space move"
-        return Candidate(problem.blocked.rows + line[1:], self.kind, 0, True, note)
+        reached = bool(np.array_equal(line[-1], nearest.q))
+        return Candidate(problem.blocked.rows + line[1:], self.kind, 0, reached, note)

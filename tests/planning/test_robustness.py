@@ -1,0 +1,124 @@
+"""Robustness of plan(): every plan ends, absurd inputs are refused, rows stay inside exactly."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+import sclerp_qp as sq
+from sclerp_qp.planning.context import MIN_JOINT_STEP
+from sclerp_qp.planning.pinv import DIVERGENCE_STEP
+from sclerp_qp.planning.tracker import MAX_SCREW_ROWS, joint_line, screw_rows
+
+Q_L = [0.3, -0.5, 0.2, 1.2, 0.1, 0.4, 0.0]
+
+
+@pytest.fixture(scope="module")
+def baxter():
+    return sq.robots.baxter()
+
+
+def _plan_guarded(*args, timeout: float = 300.0, **kwargs) -> sq.PlanResult:
+    """``plan`` in a thread: a hang fails the test instead of stalling the run."""
+    out: list = []
+    worker = threading.Thread(target=lambda: out.append(sq.plan(*args, **kwargs)), daemon=True)
+    worker.start()
+    worker.join(timeout)
+    assert not worker.is_alive(), "plan did not return"
+    return out[0]
+
+
+def _far_goal(x: float) -> np.ndarray:
+    T = np.eye(4)
+    T[0, 3] = x
+    return T
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+@pytest.mark.parametrize("x", [1e20, 1e155, 1e300])
+def test_a_goal_absurdly_far_away_ends_with_a_status(baxter, x):
+    res = _plan_guarded(baxter, np.zeros(7), _far_goal(x))
+    assert res.status in (sq.Status.UNREACHABLE, sq.Status.MAX_ITERATIONS)
+    assert not res.success
+    assert np.all(np.isfinite(res.q))
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+def test_screw_rows_are_capped_for_an_overflowing_distance():
+    assert screw_rows(np.eye(4), _far_goal(1e155)) == MAX_SCREW_ROWS
+    assert screw_rows(np.eye(4), _far_goal(1e300)) == MAX_SCREW_ROWS
+
+
+def test_a_step_below_the_floor_is_refused_naming_max_step(baxter):
+    with pytest.raises(sq.SclerpQPError, match=r"max_step = 1e-06 .* joint 's0'"):
+        sq.plan(baxter, np.zeros(7), baxter.fk(Q_L), max_step=1e-6)
+
+
+def test_velocity_limits_that_make_a_step_vanish_are_refused():
+    arm = sq.Robot.from_screws(
+        [[0, 0, 1], [0, 1, 0]],
+        [[0, 0, 0], [0.3, 0, 0]],
+        _far_goal(0.6),
+        [-2, -2],
+        [2, 2],
+        velocity_limits=[1.0, 1e300],
+    )
+    with pytest.raises(sq.SclerpQPError, match=r"velocity_limits give joint 'j0' a step"):
+        sq.plan(arm, [0.1, 0.1], arm.fk([0.5, 0.4]))
+    assert MIN_JOINT_STEP > 0.0
+
+
+def test_a_small_max_step_ends_within_the_budget(baxter):
+    res = _plan_guarded(baxter, np.zeros(7), baxter.fk(Q_L), max_step=1e-5, max_iterations=500)
+    assert res.status is sq.Status.MAX_ITERATIONS
+    assert res.iterations <= 4 * 500
+    assert "max_iterations = 500" in res.message
+
+
+def test_max_iterations_counts_rows_reached_without_a_solve(baxter):
+    # With loose tolerances every target 1 cm on is reached without a QP solve: they must count.
+    loose = {"position_tolerance": 10.0, "orientation_tolerance": 10.0, "max_iterations": 50}
+    res = _plan_guarded(baxter, np.zeros(7), _far_goal(1e3), repair=False, **loose)
+    assert res.status is sq.Status.MAX_ITERATIONS
+    assert len(res.q) == 51
+
+
+def test_joint_lines_end_exactly_and_stay_between_their_ends():
+    # a + (b - a) * (k / k) overshoots b by an ulp for these values
+    a, b = np.array([-2.9008341868288254]), np.array([1.879621435201635])
+    rows = joint_line(a, b, np.array([1.6]))
+    assert len(rows) == 4
+    assert rows[-1][0] == b[0]
+    assert all(a[0] <= r[0] <= b[0] for r in rows)
+    assert len(joint_line(a, b, np.array([1e-3]), max_rows=10)) == 11
+
+
+def test_rows_lie_inside_the_limits_exactly(baxter):
+    T = baxter.fk([1.32, -1.43, -2.29, 0.72, 0.53, 0.46, 1.89])
+    T[:3, 3] = [-0.7, 0.18, 0.24]
+    res = sq.plan(baxter, [-1.47, -1.05, -0.43, 2.53, 0.38, -0.62, -1.58], T)
+    assert np.all(res.q >= baxter.lower) and np.all(res.q <= baxter.upper)
+    assert res.max_limit_violation == 0.0
+
+
+def test_pinv_far_goal_is_a_status_not_an_exception(baxter):
+    res = sq.plan(baxter, np.zeros(7), _far_goal(1e10), method="pinv")
+    assert res.status is sq.Status.DIVERGED
+    assert "diverged" in res.message
+
+
+def test_pinv_stops_where_a_row_would_jump(baxter):
+    ur = sq.robots.ur5e()
+    rng = np.random.default_rng(1)
+    diverged = 0
+    for _ in range(6):
+        qs = rng.uniform(0.9 * ur.lower, 0.9 * ur.upper)
+        qg = rng.uniform(0.9 * ur.lower, 0.9 * ur.upper)
+        res = sq.plan(ur, qs, ur.fk(qg), method="pinv")
+        assert res.max_joint_step <= DIVERGENCE_STEP
+        if res.status is sq.Status.DIVERGED:
+            diverged += 1
+            assert "would move" in res.message and not res.success
+    assert diverged >= 1
