@@ -1,15 +1,19 @@
 """Tests for sclerp_qp.steps: Jacobians by finite differences, the QP against its closed form."""
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sclerp_qp import robots
+from sclerp_qp.errors import InvalidInputError
 from sclerp_qp.geometry.dualquat import quat_from_matrix, quat_to_matrix
 from sclerp_qp.geometry.se3 import point_jacobian, pose_error
 from sclerp_qp.geometry.so3 import hat, rotation_vector
-from sclerp_qp.ik.qp import QpWeights, qp_step
+from sclerp_qp.ik.qp import QpWeights, check_rows, qp_step
 from sclerp_qp.planning.pinv import gamma_jacobian, pinv_step
 
 
@@ -143,3 +147,33 @@ def test_osqp_prints_nothing(capfd):
     e = 1e-3 * rng.normal(size=6)  # no bound active: where OSQP's polish would print
     qp_step(J, e, -np.ones(7), np.ones(7), QpWeights(), solver="osqp")
     assert capfd.readouterr().out == ""
+
+
+@pytest.mark.parametrize(
+    ("G_shape", "h_shape"), [((1, 3), (1,)), ((2, 7), (5,)), ((7,), (1,)), ((1, 7), (1, 1))]
+)
+def test_rows_of_the_wrong_shape_are_refused_before_the_solver(G_shape, h_shape):
+    # daqp reads G and h by the sizes it is told: unchecked, these crash the process.
+    code = f"""
+import numpy as np
+from sclerp_qp.errors import InvalidInputError
+from sclerp_qp.ik.qp import QpWeights, qp_step
+try:
+    qp_step(np.eye(6, 7), np.ones(6), -np.ones(7), np.ones(7), QpWeights(),
+            G=np.ones({G_shape}), h=np.ones({h_shape}))
+except InvalidInputError as exc:
+    print(exc)
+"""
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert out.returncode == 0, out.stderr
+    assert f"got G {G_shape} and h {h_shape}" in out.stdout
+    assert "(m, 7)" in out.stdout
+
+
+def test_check_rows_names_the_source():
+    with pytest.raises(InvalidInputError, match=r"^my limit: .*got G \(1, 3\) and h \(1,\)"):
+        check_rows(np.ones((1, 3)), np.ones(1), 7, "my limit")
+    G, h = check_rows([[1.0, 2.0]], [np.inf], 2, "ok")
+    assert G.shape == (1, 2) and h.shape == (1,)
