@@ -6,6 +6,8 @@ whose message names the argument and the problem.
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -15,8 +17,47 @@ RIGID_TOLERANCE = 1e-6
 """Largest deviation of R^T R from I (and of det R from 1) accepted as rigid."""
 
 
+def _is_real(x: object) -> bool:
+    return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
+
+
+def check_real(x: object, name: str) -> float:
+    """``x`` as a finite float; bools, strings and complex numbers are refused.
+
+    Raises:
+        InvalidInputError: Naming ``name`` and what it got.
+    """
+    if not _is_real(x) or not np.isfinite(float(x)):  # type: ignore[arg-type]
+        raise InvalidInputError(f"{name} must be a finite real number, got {x!r}")
+    return float(x)  # type: ignore[arg-type]
+
+
+def check_positive(x: object, name: str, unit: str = "") -> float:
+    """``x`` as a finite float > 0 (see :func:`check_real`)."""
+    if not (_is_real(x) and np.isfinite(float(x)) and float(x) > 0.0):  # type: ignore[arg-type]
+        raise InvalidInputError(f"{name} must be a positive number{unit}, got {x!r}")
+    return float(x)  # type: ignore[arg-type]
+
+
+def check_int(x: object, name: str, minimum: int = 0) -> int:
+    """``x`` as an int >= ``minimum``; floats (even 2.0) and bools are refused."""
+    if not isinstance(x, (int, np.integer)) or isinstance(x, (bool, np.bool_)) or x < minimum:
+        raise InvalidInputError(f"{name} must be an integer >= {minimum}, got {x!r}")
+    return int(x)
+
+
+def check_bool(x: object, name: str) -> bool:
+    """``x`` if it is a bool (``"no"`` or 0 are refused rather than read as truthy)."""
+    if not isinstance(x, (bool, np.bool_)):
+        raise InvalidInputError(f"{name} must be True or False, got {x!r}")
+    return bool(x)
+
+
 def as_array(x: ArrayLike, name: str, shape: tuple[int | None, ...] | None = None) -> NDArray:
     """Convert ``x`` to a finite float array, optionally checking its shape.
+
+    Only real numbers are taken: bools, complex numbers and strings (even numeric ones) are
+    refused rather than converted.
 
     Args:
         x: The input.
@@ -24,12 +65,19 @@ def as_array(x: ArrayLike, name: str, shape: tuple[int | None, ...] | None = Non
         shape: Expected shape; ``None`` entries match any length.
 
     Raises:
-        InvalidInputError: If ``x`` is not numeric, has the wrong shape, or has NaN or inf.
+        InvalidInputError: If ``x`` is not real numbers, has the wrong shape, or has NaN or inf.
     """
     try:
-        a = np.array(x, dtype=float)
+        raw = np.asarray(x)
+        if raw.dtype.kind == "O" and not all(_is_real(e) for e in raw.flat):
+            raise TypeError("not real numbers")
+        if raw.dtype.kind not in "iufO":
+            raise TypeError(f"dtype {raw.dtype}")
+        a = np.array(raw, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f"{name} must be numeric, got {type(x).__name__}") from exc
+        raise InvalidInputError(
+            f"{name} must be numeric (real numbers), got {type(x).__name__} ({exc})"
+        ) from exc
     if shape is not None:
         ok = a.ndim == len(shape) and all(
             s is None or s == d for s, d in zip(shape, a.shape, strict=False)

@@ -12,6 +12,7 @@ import numpy as np
 import qpsolvers
 from numpy.typing import NDArray
 
+from .._checks import check_positive, check_real
 from ..errors import InvalidInputError, UnknownChoiceError
 
 
@@ -40,6 +41,12 @@ class QpWeights:
     orientation: float = 0.5
     damping: float = 1e-6
     posture: float = 1e-3
+
+    def __post_init__(self) -> None:
+        for name in ("position", "orientation", "damping"):
+            check_positive(getattr(self, name), f"QpWeights.{name}")
+        if not check_real(self.posture, "QpWeights.posture") >= 0.0:
+            raise InvalidInputError(f"QpWeights.posture must be >= 0, got {self.posture!r}")
 
     @cached_property
     def task(self) -> NDArray:

@@ -6,8 +6,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import mink
-import numpy as np
 
+from .._checks import check_bool, check_int, check_positive, check_real
 from ..errors import InvalidInputError, UnknownChoiceError
 from ..geometry.screw import get_schedule
 from ..ik.qp import QpWeights, check_solver
@@ -68,14 +68,21 @@ class PlanOptions:
     def validated(self) -> PlanOptions:
         """Return self after checking every field; raise naming the first bad one."""
         for name in ("position_tolerance", "orientation_tolerance", "max_step", "beta"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0.0):
-                raise InvalidInputError(f"{name} must be a positive number, got {value!r}")
-        if self.max_iterations < 1:
-            raise InvalidInputError(f"max_iterations must be >= 1, got {self.max_iterations}")
+            check_positive(getattr(self, name), name)
+        check_int(self.max_iterations, "max_iterations", minimum=1)
+        check_int(self.ik_samples, "ik_samples", minimum=0)
+        check_int(self.seed, "seed", minimum=0)
+        check_bool(self.repair, "repair")
+        if not isinstance(self.weights, QpWeights):
+            raise InvalidInputError(
+                f"weights must be a sclerp_qp.QpWeights, got {type(self.weights).__name__}"
+            )
+        for name in ("solver", "schedule"):
+            if not isinstance(getattr(self, name), str):
+                raise InvalidInputError(f"{name} must be a name (str), got {getattr(self, name)!r}")
         check_solver(self.solver)
         get_schedule(self.schedule)
-        if not (np.isfinite(self.clearance) and self.clearance >= 0.0):
+        if not (check_real(self.clearance, "clearance") >= 0.0):
             raise InvalidInputError(f"clearance must be >= 0 (m), got {self.clearance!r}")
         check_obstacles(self.obstacles)
         names = [r.value for r in Repair if r is not Repair.NONE]

@@ -132,7 +132,16 @@ def _options(method: str, options: dict) -> PlanOptions:
     return replace(PlanOptions(), **options).validated()
 
 
+_KINEMATIC = ("n", "names", "lower", "upper", "velocity_limits", "kinematics", "check_q")
+
+
 def _check_start(robot: Kinematic, q_start: ArrayLike) -> NDArray:
+    missing = [a for a in _KINEMATIC if not hasattr(robot, a)]
+    if missing:
+        raise InvalidInputError(
+            f"robot must be a sclerp_qp.Robot (or have {', '.join(_KINEMATIC)}), "
+            f"got {type(robot).__name__}"
+        )
     q = robot.check_q(q_start, "q_start")
     below, above = robot.lower - q, q - robot.upper
     for j in range(robot.n):

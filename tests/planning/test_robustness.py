@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import sclerp_qp as sq
+from sclerp_qp.ik.qp import QpWeights
 from sclerp_qp.planning.context import MIN_JOINT_STEP
 from sclerp_qp.planning.pinv import DIVERGENCE_STEP
 from sclerp_qp.planning.tracker import MAX_SCREW_ROWS, joint_line, screw_rows
@@ -122,3 +123,65 @@ def test_pinv_stops_where_a_row_would_jump(baxter):
             diverged += 1
             assert "would move" in res.message and not res.success
     assert diverged >= 1
+
+
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [
+        ("position_tolerance", "1e-4"),
+        ("position_tolerance", [1e-4]),
+        ("orientation_tolerance", True),
+        ("max_step", complex(0.1, 0)),
+        ("max_iterations", 1.5),
+        ("max_iterations", float("nan")),
+        ("max_iterations", 0),
+        ("seed", -1),
+        ("seed", 1.5),
+        ("ik_samples", 2.5),
+        ("weights", None),
+        ("repair", "no"),
+        ("repair", 0),
+        ("clearance", "0.01"),
+        ("solver", ["daqp"]),
+        ("schedule", None),
+    ],
+)
+def test_a_bad_option_is_refused_naming_it(baxter, option, value):
+    with pytest.raises(sq.SclerpQPError, match=option):
+        sq.plan(baxter, np.zeros(7), baxter.fk(Q_L), **{option: value})
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("position", float("nan")), ("orientation", 0.0), ("damping", -1.0), ("posture", "1")],
+)
+def test_bad_qp_weights_are_refused_naming_the_field(field, value):
+    with pytest.raises(sq.SclerpQPError, match=rf"QpWeights\.{field}"):
+        QpWeights(**{field: value})
+
+
+@pytest.mark.parametrize(
+    "q_start",
+    [
+        [True, False, False, False, False, False, False],
+        [0j, 0, 0, 0, 0, 0, 0],
+        ["0.1", 0, 0, 0, 0, 0, 0],
+        "0000000",
+        [None, 0, 0, 0, 0, 0, 0],
+    ],
+)
+def test_q_start_must_be_real_numbers(baxter, q_start):
+    with pytest.raises(sq.InvalidConfigurationError, match="q_start must be numeric"):
+        sq.plan(baxter, q_start, baxter.fk(Q_L))
+
+
+def test_numpy_integers_and_floats_are_real_numbers(baxter):
+    q = np.zeros(7, dtype=np.int64)
+    res = sq.plan(baxter, q, baxter.fk(Q_L), max_iterations=np.int32(10_000), seed=np.int64(3))
+    assert res.status is sq.Status.REACHED
+
+
+@pytest.mark.parametrize("robot", [None, "baxter", 3])
+def test_a_robot_that_is_not_one_is_refused(robot):
+    with pytest.raises(sq.SclerpQPError, match=r"robot must be a sclerp_qp\.Robot"):
+        sq.plan(robot, np.zeros(7), np.eye(4))
