@@ -15,9 +15,11 @@ from __future__ import annotations
 
 import math
 import textwrap
+import threading
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -77,11 +79,12 @@ class Robot:
     door hinge; those stay at ``model.qpos0``). Joint vectors ``q`` have the robot's ``n``
     entries in the order of ``names``.
 
-    One :class:`mujoco.MjData` is shared by every call, so a Robot is not thread-safe.
+    Each thread gets its own :class:`mujoco.MjData` (made on its first call), so one Robot may
+    be used, and planned with, from several threads at once.
 
     Attributes:
         model: The MuJoCo model.
-        data: The MuJoCo data that kinematics are computed in.
+        data: The MuJoCo data that kinematics are computed in (the calling thread's own).
         ee_site: Name of the end-effector site; ``site_id`` its id.
         n: Number of robot joints.
         names: Joint names.
@@ -147,7 +150,6 @@ class Robot:
         self._spec = spec
         self._xml = xml
         self.model = model
-        self.data = mujoco.MjData(model)
         self.ee_site = ee_site
         self.site_id = int(site_id)
         self.n = len(joint_ids)
@@ -163,14 +165,8 @@ class Robot:
         self._dof_index = _as_index(self.dof_adr)
         self._site_body = int(model.site_bodyid[site_id])
         self._origin = np.zeros(3)
-        self._jacp = np.zeros((3, model.nv))
-        self._jacr = np.zeros((3, model.nv))
-        # Views into self.data, which lives as long as the Robot; reading them is cheaper than
-        # indexing data.* on every call.
-        self._qpos = self.data.qpos
-        self._site_R = self.data.site_xmat[site_id].reshape(3, 3)
-        self._site_p = self.data.site_xpos[site_id]
-        mujoco.mj_kinematics(model, self.data)
+        self._local = threading.local()
+        self._workspace()
 
     # -- constructors ---------------------------------------------------------------------------
 
@@ -357,12 +353,24 @@ class Robot:
 
     # -- kinematics -----------------------------------------------------------------------------
 
+    @property
+    def data(self) -> mujoco.MjData:
+        """The calling thread's MuJoCo data (kinematics of that thread's last call)."""
+        return self._workspace().data
+
+    def _workspace(self) -> _Workspace:
+        ws = getattr(self._local, "ws", None)
+        if ws is None:
+            ws = self._local.ws = _Workspace.of(self.model, self.site_id)
+        return ws
+
     def fk(self, q: ArrayLike) -> NDArray[np.float64]:
         """Forward kinematics: the 4x4 pose ``T_world_ee`` at ``q``."""
         q = self.check_q(q)
-        self._qpos[self._qpos_index] = q
-        mujoco.mj_kinematics(self.model, self.data)
-        return self._site_pose()
+        ws = self._workspace()
+        ws.qpos[self._qpos_index] = q
+        mujoco.mj_kinematics(self.model, ws.data)
+        return ws.site_pose()
 
     def jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
         """The 6 x n spatial Jacobian ``J_s(q)``: ``[v_s; ω_s] = J_s q̇``."""
@@ -377,21 +385,46 @@ class Robot:
         Returns:
             The 4x4 end-effector pose and the 6 x n spatial Jacobian, both fresh arrays.
         """
-        m, d = self.model, self.data
-        self._qpos[self._qpos_index] = q
+        ws = self._workspace()
+        m, d = self.model, ws.data
+        ws.qpos[self._qpos_index] = q
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         # The Jacobian of the body point at the world origin is the spatial Jacobian directly.
-        mujoco.mj_jac(m, d, self._jacp, self._jacr, self._origin, self._site_body)
+        mujoco.mj_jac(m, d, ws.jacp, ws.jacr, self._origin, self._site_body)
         J = np.empty((6, self.n))
-        J[:3] = self._jacp[:, self._dof_index]
-        J[3:] = self._jacr[:, self._dof_index]
-        return self._site_pose(), J
+        J[:3] = ws.jacp[:, self._dof_index]
+        J[3:] = ws.jacr[:, self._dof_index]
+        return ws.site_pose(), J
 
-    def _site_pose(self) -> NDArray[np.float64]:
+
+class _Workspace(NamedTuple):
+    """One thread's MjData and views into it (cheaper to read than ``data.*`` on every call)."""
+
+    data: mujoco.MjData
+    qpos: NDArray
+    site_R: NDArray
+    site_p: NDArray
+    jacp: NDArray
+    jacr: NDArray
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel, site_id: int) -> _Workspace:
+        data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, data)
+        return cls(
+            data,
+            data.qpos,
+            data.site_xmat[site_id].reshape(3, 3),
+            data.site_xpos[site_id],
+            np.zeros((3, model.nv)),
+            np.zeros((3, model.nv)),
+        )
+
+    def site_pose(self) -> NDArray[np.float64]:
         T = _IDENTITY.copy()
-        T[:3, :3] = self._site_R
-        T[:3, 3] = self._site_p
+        T[:3, :3] = self.site_R
+        T[:3, 3] = self.site_p
         return T
 
 
