@@ -69,8 +69,10 @@ def as_array(x: ArrayLike, name: str, shape: tuple[int | None, ...] | None = Non
     """
     try:
         raw = np.asarray(x)
-        if raw.dtype.kind == "O" and not all(_is_real(e) for e in raw.flat):
-            raise TypeError("not real numbers")
+        if raw.dtype.kind == "O" or not isinstance(x, np.ndarray):  # a list can mix in a bool
+            entries = np.asarray(x, dtype=object)
+            if not all(_is_real(e) for e in entries.flat):
+                raise TypeError("not real numbers")
         if raw.dtype.kind not in "iufO":
             raise TypeError(f"dtype {raw.dtype}")
         a = np.array(raw, dtype=float)

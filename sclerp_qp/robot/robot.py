@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import textwrap
 import threading
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
@@ -45,8 +46,17 @@ DEFAULT_VELOCITY_LIMITS = {"revolute": math.pi, "prismatic": 0.5}
 """Joint speed limit (rad/s, m/s) used when a model gives none."""
 
 UNLIMITED_HINGE_RANGE = 2.0 * math.pi
-"""An MJCF hinge without a range is given [-2π, 2π] (one full turn either way), written into the
-model so that mink sees the same limits. A slide joint without a range is refused."""
+"""An MJCF hinge without a range is given [-2π, 2π] rad (one full turn either way; written as
+±360 in a file whose ``<compiler angle>`` is degree, MuJoCo's default), written into the model so
+that mink sees the same limits. A slide joint without a range is refused."""
+
+MAX_LIMIT = 1e4
+"""Largest |joint limit| (rad or m) accepted: wider limits are not a joint's, and their
+differences overflow."""
+
+MASSLESS_MASS, MASSLESS_INERTIA = 1e-6, 1e-12
+"""Mass (kg) and inertia (kg m²) given to the bodies of a kinematics-only model (no inertials),
+which MuJoCo's compiler would refuse; kinematics do not depend on them."""
 
 VELOCITY_LIMIT_PREFIX = "velocity_limit/"
 """Joint speed limits travel in the MJCF as ``<numeric name="velocity_limit/<joint>">``."""
@@ -130,21 +140,25 @@ class Robot:
             if not joint.name:
                 joint.name = f"joint{i}"
                 xml = None
-        model = _compile(spec)
+        model, massless = _compile(spec)
+        if massless:
+            xml = None
         site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, ee_site)
         joint_ids = _robot_joints(model, site_id, ee_site, joints)
 
+        _check_ranges(spec, model, joint_ids)
         unlimited = [j for j in joint_ids if not model.jnt_limited[j]]
+        full_turn = 360.0 if spec.compiler.degree else UNLIMITED_HINGE_RANGE
         for j in unlimited:
             name = model.joint(j).name
             if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE:
                 raise InvalidRobotError(
                     f'slide joint {name!r} has no range; give it range="lower upper" (m)'
                 )
-            spec.joint(name).range = [-UNLIMITED_HINGE_RANGE, UNLIMITED_HINGE_RANGE]
+            spec.joint(name).range = [-full_turn, full_turn]
             spec.joint(name).limited = mujoco.mjtLimited.mjLIMITED_TRUE
         if unlimited:
-            model = _compile(spec)
+            model, _ = _compile(spec)
             xml = None
 
         self._spec = spec
@@ -215,6 +229,11 @@ class Robot:
             UnknownChoiceError: An unknown joint type.
             InvalidTransformError: ``home`` is not a rigid transform.
         """
+        for key, value in (("names", names), ("joint_types", joint_types)):
+            if isinstance(value, str):
+                raise InvalidRobotError(
+                    f"{key} must be a list of strings, got the string {value!r}"
+                )
         n = _chain_length(
             axes=axes,
             points=points,
@@ -239,6 +258,10 @@ class Robot:
         for name, a, b in zip(names, lo, hi, strict=True):
             if a > b:
                 raise InvalidRobotError(f"joint {name!r}: lower limit {a:g} > upper limit {b:g}")
+            if max(abs(a), abs(b)) > MAX_LIMIT:
+                raise InvalidRobotError(
+                    f"joint {name!r}: limits [{a:g}, {b:g}] exceed +-{MAX_LIMIT:g} (rad or m)"
+                )
         if velocity_limits is None:
             speeds = np.array([DEFAULT_VELOCITY_LIMITS[k] for k in types])
         else:
@@ -288,7 +311,11 @@ class Robot:
         if not path.is_file():
             raise InvalidRobotError(f"model file {str(path)!r} does not exist")
         try:
-            spec = mujoco.MjSpec.from_file(str(path))
+            if path.suffix.lower() == ".mjcf":  # MuJoCo picks its decoder by the extension
+                spec = mujoco.MjSpec.from_string(path.read_text())
+                spec.modelfiledir = str(path.resolve().parent) + "/"
+            else:
+                spec = mujoco.MjSpec.from_file(str(path))
         except ValueError as exc:
             raise InvalidRobotError(f"MuJoCo cannot parse {str(path)!r}: {exc}") from exc
         return cls(spec, ee_site, joints)
@@ -444,11 +471,65 @@ def _as_index(adr: NDArray[np.intp]) -> slice | NDArray[np.intp]:
     return adr
 
 
-def _compile(spec: mujoco.MjSpec) -> mujoco.MjModel:
+def _compile(spec: mujoco.MjSpec) -> tuple[mujoco.MjModel, bool]:
+    """The compiled model, and whether massless bodies had to be given a small inertia."""
     try:
-        return spec.compile()
+        return spec.compile(), False
+    except ValueError as exc:
+        if "mass and inertia" not in str(exc):
+            raise InvalidRobotError(f"MuJoCo cannot compile the model: {exc}") from exc
+    spec.compiler.boundmass = max(spec.compiler.boundmass, MASSLESS_MASS)
+    spec.compiler.boundinertia = max(spec.compiler.boundinertia, MASSLESS_INERTIA)
+    warnings.warn(
+        f"the model has moving bodies without mass or inertia (kinematics only); they are given "
+        f"{MASSLESS_MASS:g} kg and {MASSLESS_INERTIA:g} kg m^2 (compiler boundmass and "
+        "boundinertia), which does not change the kinematics",
+        stacklevel=4,
+    )
+    try:
+        return spec.compile(), True
     except ValueError as exc:
         raise InvalidRobotError(f"MuJoCo cannot compile the model: {exc}") from exc
+
+
+def _check_ranges(spec: mujoco.MjSpec, model: mujoco.MjModel, joint_ids: list[int]) -> None:
+    """Refuse a range with lower > upper (MuJoCo leaves it unlimited) or beyond :data:`MAX_LIMIT`;
+    warn when hinge ranges look like radians in a file whose angles are degrees."""
+    degree_like = []
+    for j in joint_ids:
+        name = model.joint(j).name
+        lo, hi = (float(x) for x in spec.joint(name).range)
+        limited = spec.joint(name).limited
+        given = limited == mujoco.mjtLimited.mjLIMITED_TRUE or (
+            limited == mujoco.mjtLimited.mjLIMITED_AUTO and (lo, hi) != (0.0, 0.0)
+        )
+        if given and lo > hi:
+            raise InvalidRobotError(
+                f'joint {name!r}: range="{lo:g} {hi:g}" has lower > upper; give "lower upper"'
+            )
+        lower, upper = model.jnt_range[j]
+        if model.jnt_limited[j] and max(abs(lower), abs(upper)) > MAX_LIMIT:
+            raise InvalidRobotError(
+                f"joint {name!r}: limits [{lower:g}, {upper:g}] exceed +-{MAX_LIMIT:g} (rad or m)"
+            )
+        hinge = model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE
+        if hinge and model.jnt_limited[j] and 0.0 < max(abs(lo), abs(hi)) <= 2.0 * math.pi:
+            degree_like.append(f"{name} [{lo:g}, {hi:g}]")
+    if (
+        spec.compiler.degree
+        and degree_like
+        and len(degree_like)
+        == sum(
+            model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE and model.jnt_limited[j]
+            for j in joint_ids
+        )
+    ):
+        warnings.warn(
+            "every hinge range is within +-2 pi although the model's angles are degrees "
+            f"(MuJoCo's default): {', '.join(degree_like)} read as degrees; add "
+            '<compiler angle="radian"/> if they are radians',
+            stacklevel=4,
+        )
 
 
 def _robot_joints(
