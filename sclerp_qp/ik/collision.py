@@ -49,6 +49,7 @@ BLOCKING_DISTANCE = SAFETY_MARGIN + 3e-3
 obstacle is blocked by it."""
 
 _FAR = 1e3
+_PROBE = "sclerp_qp_probe"
 
 
 # --- distances and the QP rows --------------------------------------------------------------------
@@ -152,6 +153,13 @@ class ObstacleAvoidance:
         spec = robot.spec
         primitives = [e for e in entries if not isinstance(e, str)]
         added = add_obstacles(spec, primitives)
+        spec.worldbody.add_geom(  # a point that collides with nothing, for containing()
+            name=_PROBE,
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[1e-9, 0.0, 0.0],
+            contype=0,
+            conaffinity=0,
+        )
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         self.clearance = float(clearance)
@@ -267,6 +275,22 @@ class ObstacleAvoidance:
             )
             for a, b in self._obstacle_pairs
         ]
+
+    def containing(self, point: ArrayLike) -> GeomDistance | None:
+        """The obstacle closest to ``point`` (world frame) if the point is within the clearance of
+        it (negative distance: inside it), else None. ``robot_geom`` names the point."""
+        m, d = self.model, self.data
+        probe = m.geom(_PROBE).id
+        d.geom_xpos[probe] = np.asarray(point, dtype=float)  # static geoms are not moved
+        d.geom_xmat[probe] = np.eye(3).ravel()  # by mj_kinematics: set the probe's pose itself
+        near = [
+            GeomDistance(float(mujoco.mj_geomDistance(m, d, probe, b, _FAR, None)), "point", name)
+            for name, b in ((n, m.geom(n).id) for n in self.obstacle_names)
+        ]
+        closest = min(near, default=None)
+        if closest is None or closest.distance >= self.clearance:
+            return None
+        return closest
 
     def path_clearance(self, rows: ArrayLike) -> PathClearance | None:
         """The robot-obstacle clearance of every row of a path, or None without obstacles."""

@@ -289,6 +289,8 @@ def _result(
     clear = None if avoid is None else avoid.path_clearance(q)
     reached = m.reached(opts.position_tolerance, opts.orientation_tolerance)
     blocked = None if clear is None else blocked_message(clear, opts.clearance, reached)
+    if blocked is None and avoid is not None and not reached:
+        blocked = _goal_inside(avoid, T_goal, opts.clearance)
     if blocked is not None:
         status, note = Status.BLOCKED, _joined(blocked, note)
     success = status is Status.REACHED and m.max_joint_step <= opts.max_step + 1e-12
@@ -314,6 +316,20 @@ def _result(
         min_clearance=None if clear is None else clear.minimum.distance,
         closest_pair=None if clear is None else clear.minimum[1:],
     )
+
+
+def _goal_inside(avoid: ObstacleAvoidance, T_goal: NDArray, clearance: float) -> str | None:
+    """Why the goal itself is blocked (its position inside or too near an obstacle), or None."""
+    hit = avoid.containing(T_goal[:3, 3])
+    if hit is None:
+        return None
+    where = (
+        f"inside obstacle {hit.obstacle!r} ({-hit.distance * 1e3:.1f} mm deep)"
+        if hit.distance < 0.0
+        else f"within the clearance {clearance * 1e3:.1f} mm of obstacle {hit.obstacle!r} "
+        f"({hit.distance * 1e3:.1f} mm)"
+    )
+    return f"obstacle {hit.obstacle!r} blocks the goal: the goal position itself is {where}"
 
 
 def _joined(first: str, rest: str) -> str:

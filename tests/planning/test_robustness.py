@@ -185,3 +185,26 @@ def test_numpy_integers_and_floats_are_real_numbers(baxter):
 def test_a_robot_that_is_not_one_is_refused(robot):
     with pytest.raises(sq.SclerpQPError, match=r"robot must be a sclerp_qp\.Robot"):
         sq.plan(robot, np.zeros(7), np.eye(4))
+
+
+def test_a_goal_inside_an_obstacle_is_blocked_naming_it(baxter):
+    T = baxter.fk(Q_L)
+    ball = sq.Sphere(center=T[:3, 3], radius=0.05)
+    res = sq.plan(baxter, np.zeros(7), T, obstacles=[ball])
+    assert res.status is sq.Status.BLOCKED
+    assert "the goal position itself is inside obstacle 'obstacle0' (50.0 mm deep)" in res.message
+
+
+def test_a_goal_within_the_clearance_of_an_obstacle_is_blocked(baxter):
+    T = baxter.fk(Q_L)
+    ball = sq.Sphere(center=T[:3, 3] + [0.0, 0.0, 0.055], radius=0.05)
+    res = sq.plan(baxter, np.zeros(7), T, obstacles=[ball], clearance=0.01)
+    assert res.status is sq.Status.BLOCKED
+    assert "itself is within the clearance 10.0 mm of obstacle 'obstacle0'" in res.message
+
+
+@pytest.mark.parametrize("clearance", [-0.01, float("nan"), "0.01"])
+def test_a_bad_clearance_is_refused_before_planning(baxter, clearance):
+    ball = sq.Sphere(center=(0.0, 0.0, 2.0), radius=0.05)
+    with pytest.raises(sq.SclerpQPError, match="clearance"):
+        sq.plan(baxter, np.zeros(7), baxter.fk(Q_L), obstacles=[ball], clearance=clearance)
