@@ -86,9 +86,13 @@ class PlanOptions:
             raise InvalidInputError(f"clearance must be >= 0 (m), got {self.clearance!r}")
         check_obstacles(self.obstacles)
         names = [r.value for r in Repair if r is not Repair.NONE]
-        repairs = [self.repairs] if isinstance(self.repairs, str) else list(self.repairs)
-        for name in repairs:
-            if name not in names or isinstance(self.repairs, str):
+        if isinstance(self.repairs, str) or not isinstance(self.repairs, (tuple, list)):
+            raise InvalidInputError(
+                f"repairs must be a tuple of repair names ({', '.join(names)}), got "
+                f"{self.repairs!r}"
+            )
+        for name in self.repairs:
+            if not isinstance(name, str) or name not in names:
                 raise UnknownChoiceError("repair", name, names)
         kinds = (("tasks", self.tasks, mink.Task), ("limits", self.limits, mink.Limit))
         for kind, items, base in kinds:

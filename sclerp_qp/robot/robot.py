@@ -124,6 +124,12 @@ class Robot:
             xml: The MJCF text ``spec`` was parsed from, returned by :meth:`to_mjcf` as long as
                 the spec is not changed here.
         """
+        if not (isinstance(ee_site, str) and ee_site):
+            raise InvalidRobotError(f"ee_site must be a site or body name (str), got {ee_site!r}")
+        if joints is not None and (
+            isinstance(joints, str) or not all(isinstance(j, str) for j in joints)
+        ):
+            raise InvalidRobotError(f"joints must be a list of joint names, got {joints!r}")
         if spec.site(ee_site) is None:
             body = spec.body(ee_site)
             if body is None:
@@ -300,6 +306,10 @@ class Robot:
                 MuJoCo's message), or the joints are unsuitable.
             UnknownChoiceError: If ``ee_site`` or a joint name does not exist (lists the names).
         """
+        if not isinstance(path_or_xml, (str, Path)):
+            raise InvalidRobotError(
+                f"path_or_xml must be a file path or MJCF text, got {type(path_or_xml).__name__}"
+            )
         text = str(path_or_xml)
         if isinstance(path_or_xml, str) and text.lstrip().startswith("<"):
             try:

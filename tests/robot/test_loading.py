@@ -125,3 +125,23 @@ def _screws(**kwargs):
 def test_from_screws_refuses(kwargs, match):
     with pytest.raises(InvalidRobotError if "numeric" not in match else ValueError, match=match):
         _screws(**kwargs)
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        ((None,), "ee_site must be a site or body name"),
+        ((3,), "ee_site must be a site or body name"),
+        (("ee", "j"), "joints must be a list of joint names"),
+        (("ee", [3]), "joints must be a list of joint names"),
+    ],
+)
+def test_from_mjcf_refuses_names_that_are_not_strings(args, match):
+    with pytest.raises(InvalidRobotError, match=match):
+        Robot.from_mjcf(_arm('range="-90 90"'), *args)
+
+
+@pytest.mark.parametrize("source", [None, 3, b"<mujoco/>"])
+def test_from_mjcf_refuses_a_source_that_is_no_path_or_text(source):
+    with pytest.raises(InvalidRobotError, match="path_or_xml must be a file path or MJCF text"):
+        Robot.from_mjcf(source, "ee")
