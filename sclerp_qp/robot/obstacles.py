@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._checks import as_array, as_transform
+from .._checks import as_array, as_transform, check_positive
 from ..errors import InvalidInputError, InvalidObstacleError
 from .robot import ENVIRONMENT_CONAFFINITY, ENVIRONMENT_CONTYPE, mjcf_numbers
 
@@ -26,20 +26,27 @@ SCENE = "scene"
 # --- primitives ---------------------------------------------------------------------------------
 
 
+MAX_EXTENT = 1e6
+"""Largest obstacle coordinate or size (m) accepted; MuJoCo's distances lose meaning beyond."""
+
+
 def _point(x: ArrayLike, name: str) -> tuple[float, float, float]:
     try:
-        return tuple(float(v) for v in as_array(x, name, (3,)))  # type: ignore[return-value]
+        p = as_array(x, name, (3,))
     except InvalidInputError as exc:
         raise InvalidObstacleError(str(exc)) from None
+    if np.abs(p).max() > MAX_EXTENT:
+        raise InvalidObstacleError(f"{name} must lie within {MAX_EXTENT:g} m, got {p.tolist()}")
+    return tuple(float(v) for v in p)  # type: ignore[return-value]
 
 
 def _positive(x: object, name: str) -> float:
     try:
-        value = float(x)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InvalidObstacleError(f"{name} must be a number, got {type(x).__name__}") from None
-    if not (math.isfinite(value) and value > 0.0):
-        raise InvalidObstacleError(f"{name} must be a positive finite number (m), got {value!r}")
+        value = check_positive(x, name, " (m)")
+    except InvalidInputError as exc:
+        raise InvalidObstacleError(str(exc)) from None
+    if value > MAX_EXTENT:
+        raise InvalidObstacleError(f"{name} must be at most {MAX_EXTENT:g} m, got {value!r}")
     return value
 
 

@@ -208,3 +208,17 @@ def test_a_bad_clearance_is_refused_before_planning(baxter, clearance):
     ball = sq.Sphere(center=(0.0, 0.0, 2.0), radius=0.05)
     with pytest.raises(sq.SclerpQPError, match="clearance"):
         sq.plan(baxter, np.zeros(7), baxter.fk(Q_L), obstacles=[ball], clearance=clearance)
+
+
+@pytest.mark.parametrize(
+    ("make", "match"),
+    [
+        (lambda: sq.Sphere(center=(0, 0, 0), radius="0.1"), "Sphere radius must be a positive"),
+        (lambda: sq.Sphere(center=(0, 0, 0), radius=True), "Sphere radius must be a positive"),
+        (lambda: sq.Sphere(center=(1e300, 0, 0), radius=0.1), "Sphere center must lie within"),
+        (lambda: sq.Capsule((0, 0, 0), (1, 0, 0), radius=1e300), "Capsule radius must be at most"),
+    ],
+)
+def test_obstacles_with_strings_or_absurd_sizes_are_refused(make, match):
+    with pytest.raises(sq.InvalidObstacleError, match=match):
+        make()
