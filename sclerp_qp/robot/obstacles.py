@@ -42,9 +42,11 @@ def _point(x: ArrayLike, name: str) -> tuple[float, float, float]:
 
 def _positive(x: object, name: str) -> float:
     try:
-        value = check_positive(x, name, " (m)")
-    except InvalidInputError as exc:
-        raise InvalidObstacleError(str(exc)) from None
+        value = check_positive(x, name)
+    except InvalidInputError:
+        raise InvalidObstacleError(
+            f"{name} must be a positive finite number (m), got {x!r}"
+        ) from None
     if value > MAX_EXTENT:
         raise InvalidObstacleError(f"{name} must be at most {MAX_EXTENT:g} m, got {value!r}")
     return value
