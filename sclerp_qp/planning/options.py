@@ -96,7 +96,7 @@ class PlanOptions:
                 raise UnknownChoiceError("repair", name, names)
         kinds = (("tasks", self.tasks, mink.Task), ("limits", self.limits, mink.Limit))
         for kind, items, base in kinds:
-            if isinstance(items, base) or not all(isinstance(x, base) for x in items):
+            if not isinstance(items, (list, tuple)) or not all(isinstance(x, base) for x in items):
                 raise InvalidInputError(
                     f"{kind} must be a sequence of mink.{base.__name__} objects, got {items!r}"
                 )

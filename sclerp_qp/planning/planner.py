@@ -89,6 +89,15 @@ def plan_sequence(
     """
     opts = _options(method, options)
     q = _check_start(robot, q_start)
+    if (
+        not isinstance(goals, (Sequence, np.ndarray))
+        or isinstance(goals, str)
+        or np.ndim(goals) == 2
+    ):
+        raise InvalidInputError(
+            f"goals must be a sequence of 4x4 poses (for one goal use plan), got "
+            f"{type(goals).__name__}"
+        )
     if len(goals) == 0:
         raise InvalidInputError("goals must contain at least one pose")
     targets = [as_transform(T, f"goals[{i}]") for i, T in enumerate(goals)]

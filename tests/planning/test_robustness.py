@@ -222,3 +222,15 @@ def test_a_bad_clearance_is_refused_before_planning(baxter, clearance):
 def test_obstacles_with_strings_or_absurd_sizes_are_refused(make, match):
     with pytest.raises(sq.InvalidObstacleError, match=match):
         make()
+
+
+@pytest.mark.parametrize("goals", [None, 3, "x", np.eye(4)])
+def test_plan_sequence_needs_a_sequence_of_poses(baxter, goals):
+    with pytest.raises(sq.SclerpQPError, match="goals must be a sequence of 4x4 poses"):
+        sq.plan_sequence(baxter, np.zeros(7), goals)
+
+
+@pytest.mark.parametrize(("option", "value"), [("tasks", None), ("limits", 3), ("tasks", "ab")])
+def test_tasks_and_limits_must_be_sequences(baxter, option, value):
+    with pytest.raises(sq.SclerpQPError, match=f"{option} must be a sequence of mink"):
+        sq.plan(baxter, np.zeros(7), baxter.fk(Q_L), **{option: value})
