@@ -28,7 +28,9 @@ class PlanOptions:
         max_step: The most any joint may move between two rows (rad or m). The robot's velocity
             limits scale it per joint: joint i moves at most ``max_step * v_i / max(v)``.
         solver: The qpsolvers backend of the ``qp`` method (``"daqp"``, ``"osqp"``, ...).
-        max_iterations: The iteration budget (``pinv``: rows; ``qp``: QP solves per attempt).
+        max_iterations: The iteration budget (``pinv``: rows; ``qp``: QP solves per tracking
+            attempt, each row attempt at least one, and 4x that over the whole plan); a plan that
+            runs out ends with status ``max_iterations``.
         schedule: The tau schedule of ``pinv``: ``"seed"`` or ``"kinlib"``.
         beta: The step gain of ``pinv`` (the seed: 1).
         repair: Whether ``qp`` may repair a path the limits block.
