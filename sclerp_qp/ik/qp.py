@@ -6,10 +6,10 @@ from typing import Protocol
 
 from numpy.typing import NDArray
 
-from .solvers import check_solver, solve_box_qp
+from .solvers import check_rows, check_solver, solve_box_qp
 from .weights import QpWeights
 
-__all__ = ["InequalityRows", "QpWeights", "check_solver", "qp_step"]
+__all__ = ["InequalityRows", "QpWeights", "check_rows", "check_solver", "qp_step"]
 
 
 class InequalityRows(Protocol):
@@ -61,6 +61,8 @@ def qp_step(
         The joint displacement ``dq``, or None if the solver found no solution.
     """
     n = J.shape[1]
+    if G is not None:
+        G, h = check_rows(G, h, n, "qp_step rows")
     w = weights.task
     WJ = w[:, None] * J
     H = WJ.T @ WJ

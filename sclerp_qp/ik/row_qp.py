@@ -65,9 +65,8 @@ DT = 1.0
 class RowQP:
     """The differential-IK QP of one row, from mink's tasks and limits (module docstring).
 
-    Built once per plan and called once per QP solve. It works in the robot's one
-    ``mink.Configuration`` (:meth:`Robot.configuration`), so, like the Robot, it is not
-    thread-safe.
+    Built once per plan and called once per QP solve. It works in the calling thread's
+    ``mink.Configuration`` of the robot (:meth:`Robot.configuration`): build one per thread.
 
     Attributes:
         robot: The robot.

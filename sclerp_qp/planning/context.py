@@ -8,6 +8,7 @@ from typing import NamedTuple, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import InvalidInputError
 from ..ik.collision import ObstacleAvoidance
 from ..ik.collision_limit import CollisionLimit
 from ..ik.multistart import GoalSearch
@@ -36,6 +37,58 @@ class RowSolver(Protocol):
     def inequalities(self, q: NDArray) -> tuple[NDArray, NDArray] | None: ...
 
 
+PLAN_BUDGET = 4
+"""A ``qp`` plan spends at most ``PLAN_BUDGET * max_iterations`` QP solves over all its attempts."""
+
+MIN_JOINT_STEP = 1e-6
+"""The smallest per-row step (rad or m) a joint may get from ``max_step`` and the speed limits."""
+
+
+class BudgetExhausted(Exception):
+    """Raised inside a plan when its QP solves are spent; the plan ends as ``max_iterations``."""
+
+
+class BudgetedRow:
+    """A :class:`RowSolver` that counts QP solves and raises :class:`BudgetExhausted` past a limit.
+
+    Every QP of a ``qp`` plan goes through its row solver, so this one counter ends every loop of
+    the tracker and the repairs, whatever their own bounds.
+
+    Args:
+        row: The row solver to count.
+        solves: The most solves allowed.
+    """
+
+    def __init__(self, row: RowSolver, solves: int) -> None:
+        self.row = row
+        self.left = int(solves)
+
+    @property
+    def exhausted(self) -> bool:
+        """True once every solve is spent."""
+        return self.left <= 0
+
+    def solve(
+        self,
+        q: NDArray,
+        T_target: NDArray,
+        lo: NDArray,
+        hi: NDArray,
+        posture: NDArray | None = None,
+        weights: QpWeights | None = None,
+        origin: NDArray | None = None,
+    ) -> NDArray | None:
+        """The wrapped solve, or :class:`BudgetExhausted` when the budget is spent."""
+        if self.left <= 0:
+            raise BudgetExhausted
+        self.left -= 1
+        return self.row.solve(q, T_target, lo, hi, posture, weights, origin)
+
+    def inequalities(self, q: NDArray) -> tuple[NDArray, NDArray] | None:
+        """The wrapped solver's extra rows."""
+        return self.row.inequalities(q)
+
+
 class RowBox(NamedTuple):
     """The joint box of one row: the limits intersected with the step bound around the row."""
 
@@ -52,10 +105,23 @@ class Bounds(NamedTuple):
 
     @classmethod
     def of(cls, robot: Kinematic, max_step: float) -> Bounds:
-        """Joint i moves at most ``max_step * v_i / max(v)`` a row (v the velocity limits)."""
+        """Joint i moves at most ``max_step * v_i / max(v)`` a row (v the velocity limits).
+
+        Raises:
+            InvalidInputError: If a joint's step is below :data:`MIN_JOINT_STEP` (a tiny
+                ``max_step`` or velocity limits of very different sizes), naming both.
+        """
         v = np.asarray(robot.velocity_limits, dtype=float)
         margin = 1e-9 * (robot.upper - robot.lower)
-        return cls(robot.lower + margin, robot.upper - margin, max_step * v / v.max())
+        step = max_step * (v / v.max())
+        j = int(np.argmin(step))
+        if not step[j] >= MIN_JOINT_STEP:
+            raise InvalidInputError(
+                f"max_step = {max_step:g} and velocity_limits give joint {robot.names[j]!r} a "
+                f"step of {step[j]:.3g} a row, below {MIN_JOINT_STEP:g}; raise max_step or bring "
+                f"the velocity limits closer (ratio {v.max() / v[j]:.3g})"
+            )
+        return cls(robot.lower + margin, robot.upper - margin, step)
 
     def box(self, q: NDArray) -> RowBox:
         """The box of the row after ``q``: the limits intersected with the step around ``q``."""
@@ -86,10 +152,12 @@ class PlanContext:
         cls, robot: Kinematic, opts: PlanOptions, avoid: ObstacleAvoidance | None = None
     ) -> PlanContext:
         """The context of a plan: the row QP with the user's tasks and limits (and ``avoid``'s
-        clearance rows as a :class:`~sclerp_qp.ik.collision_limit.CollisionLimit`)."""
+        clearance rows as a :class:`~sclerp_qp.ik.collision_limit.CollisionLimit`), counted
+        against the plan's budget of ``PLAN_BUDGET * max_iterations`` QP solves."""
         limits = [*opts.limits, *([CollisionLimit(robot, avoid)] if avoid else [])]
         row = RowQP(robot, opts.weights, opts.solver, opts.tasks, limits)
-        return cls(robot, opts, Bounds.of(robot, opts.max_step), row, guarded=bool(limits))
+        budgeted = BudgetedRow(row, PLAN_BUDGET * opts.max_iterations)
+        return cls(robot, opts, Bounds.of(robot, opts.max_step), budgeted, guarded=bool(limits))
 
     def admissible(self, q: NDArray) -> bool:
         """True if ``q`` satisfies the extra rows with ``dq = 0`` (e.g. keeps its clearance)."""
@@ -108,3 +176,4 @@ class Outcome:
     search: GoalSearch | None = None
     forced: ForcedDeviation | None = None
     exhausted: bool = False
+    diverged: bool = False

@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import mink
-import numpy as np
 
+from .._checks import check_bool, check_int, check_positive, check_real
 from ..errors import InvalidInputError, UnknownChoiceError
 from ..geometry.screw import get_schedule
 from ..ik.solvers import check_solver
@@ -43,7 +43,9 @@ class PlanOptions:
         max_step: The most any joint may move between two rows (rad or m). The robot's velocity
             limits scale it per joint: joint i moves at most ``max_step * v_i / max(v)``.
         solver: The qpsolvers backend of the ``qp`` method (``"daqp"``, ``"osqp"``, ...).
-        max_iterations: The iteration budget (``pinv``: rows; ``qp``: QP solves per attempt).
+        max_iterations: The iteration budget (``pinv``: rows; ``qp``: QP solves per tracking
+            attempt, each row attempt at least one, and 4x that over the whole plan); a plan that
+            runs out ends with status ``max_iterations``.
         schedule: The tau schedule of ``pinv``: ``"seed"`` or ``"kinlib"``.
         beta: The step gain of ``pinv`` (the seed: 1).
         repair: Whether ``qp`` may repair a path the limits block.
@@ -88,20 +90,31 @@ class PlanOptions:
     def validated(self) -> PlanOptions:
         """Return self after checking every field; raise naming the first bad one."""
         for name in ("position_tolerance", "orientation_tolerance", "max_step", "beta"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0.0):
-                raise InvalidInputError(f"{name} must be a positive number, got {value!r}")
-        if self.max_iterations < 1:
-            raise InvalidInputError(f"max_iterations must be >= 1, got {self.max_iterations}")
+            check_positive(getattr(self, name), name)
+        check_int(self.max_iterations, "max_iterations", minimum=1)
+        check_int(self.ik_samples, "ik_samples", minimum=0)
+        check_int(self.seed, "seed", minimum=0)
+        check_bool(self.repair, "repair")
+        if not isinstance(self.weights, QpWeights):
+            raise InvalidInputError(
+                f"weights must be a sclerp_qp.QpWeights, got {type(self.weights).__name__}"
+            )
+        for name in ("solver", "schedule"):
+            if not isinstance(getattr(self, name), str):
+                raise InvalidInputError(f"{name} must be a name (str), got {getattr(self, name)!r}")
         check_solver(self.solver)
         get_schedule(self.schedule)
-        if not (np.isfinite(self.clearance) and self.clearance >= 0.0):
+        if not (check_real(self.clearance, "clearance") >= 0.0):
             raise InvalidInputError(f"clearance must be >= 0 (m), got {self.clearance!r}")
         check_obstacles(self.obstacles)
         names = [r.value for r in Repair if r is not Repair.NONE]
-        repairs = [self.repairs] if isinstance(self.repairs, str) else list(self.repairs)
-        for name in repairs:
-            if name not in names or isinstance(self.repairs, str):
+        if isinstance(self.repairs, str) or not isinstance(self.repairs, (tuple, list)):
+            raise InvalidInputError(
+                f"repairs must be a tuple of repair names ({', '.join(names)}), got "
+                f"{self.repairs!r}"
+            )
+        for name in self.repairs:
+            if not isinstance(name, str) or name not in names:
                 raise UnknownChoiceError("repair", name, names)
         if self.progress is not None and not callable(self.progress):
             raise InvalidInputError(
@@ -109,7 +122,7 @@ class PlanOptions:
             )
         kinds = (("tasks", self.tasks, mink.Task), ("limits", self.limits, mink.Limit))
         for kind, items, base in kinds:
-            if isinstance(items, base) or not all(isinstance(x, base) for x in items):
+            if not isinstance(items, (list, tuple)) or not all(isinstance(x, base) for x in items):
                 raise InvalidInputError(
                     f"{kind} must be a sequence of mink.{base.__name__} objects, got {items!r}"
                 )

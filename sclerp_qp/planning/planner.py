@@ -31,14 +31,14 @@ from ..ik.collision import ObstacleAvoidance, blocked_message
 from ..ik.multistart import GoalSearch, find_goal_configurations, pose_ik
 from ..robot.kinematic import Kinematic
 from ..robot.obstacles import check_obstacles
-from .context import Outcome, PlanContext
+from .context import PLAN_BUDGET, BudgetExhausted, Outcome, PlanContext
 from .evaluate import combined_screw_deviation, evaluate_path
 from .options import PlanOptions, Progress
 from .pinv import plan_pinv
 from .reach import screw_reach
 from .repairs import REPAIRS, Candidate, RepairProblem
 from .result import PlanResult, Repair, Status
-from .tracker import joint_line, track
+from .tracker import Track, joint_line, track
 
 METHODS = ("qp", "pinv")
 
@@ -90,6 +90,15 @@ def plan_sequence(
     """
     opts = _options(method, options)
     q = _check_start(robot, q_start)
+    if (
+        not isinstance(goals, (Sequence, np.ndarray))
+        or isinstance(goals, str)
+        or np.ndim(goals) == 2
+    ):
+        raise InvalidInputError(
+            f"goals must be a sequence of 4x4 poses (for one goal use plan), got "
+            f"{type(goals).__name__}"
+        )
     if len(goals) == 0:
         raise InvalidInputError("goals must contain at least one pose")
     targets = [as_transform(T, f"goals[{i}]") for i, T in enumerate(goals)]
@@ -122,6 +131,8 @@ def _plan(
         outcome = plan_pinv(robot, q0, T_goal, opts)
     else:
         outcome = _plan_qp(PlanContext.of(robot, opts, avoid), q0, T_goal)
+        # Every row inside the limits exactly (the QP box and joint lines stay there up to an ulp).
+        outcome.rows = list(np.clip(outcome.rows, robot.lower, robot.upper))
     return _result(robot, outcome, T_goal, method, opts, time.perf_counter() - t0, avoid)
 
 
@@ -138,7 +149,16 @@ def _options(method: str, options: dict) -> PlanOptions:
     return replace(PlanOptions(), **options).validated()
 
 
+_KINEMATIC = ("n", "names", "lower", "upper", "velocity_limits", "kinematics", "check_q")
+
+
 def _check_start(robot: Kinematic, q_start: ArrayLike) -> NDArray:
+    missing = [a for a in _KINEMATIC if not hasattr(robot, a)]
+    if missing:
+        raise InvalidInputError(
+            f"robot must be a sclerp_qp.Robot (or have {', '.join(_KINEMATIC)}), "
+            f"got {type(robot).__name__}"
+        )
     q = robot.check_q(q_start, "q_start")
     below, above = robot.lower - q, q - robot.upper
     for j in range(robot.n):
@@ -164,7 +184,22 @@ def _plan_qp(ctx: PlanContext, q0: NDArray, T_goal: NDArray) -> Outcome:
         return Outcome(first.rows, iterations)
     note = f"the screw path is blocked at tau = {first.tau:.3f}"
     if not opts.repair or not opts.repairs:
-        return Outcome(first.rows, iterations, note=note + " (repair disabled)")
+        note += " (repair disabled)"
+        return Outcome(first.rows, iterations, note=note, exhausted=first.exhausted)
+    spent = Outcome(first.rows, PLAN_BUDGET * opts.max_iterations, exhausted=True)
+    if first.exhausted and getattr(ctx.row, "exhausted", False):
+        return spent
+    try:
+        return _repair(ctx, q0, T_start, T_goal, first, note)
+    except BudgetExhausted:  # the plan's QP budget ran out inside a repair
+        return spent
+
+
+def _repair(
+    ctx: PlanContext, q0: NDArray, T_start: NDArray, T_goal: NDArray, first: Track, note: str
+) -> Outcome:
+    """Repair the blocked ``first`` track (see the module docstring)."""
+    opts, iterations = ctx.opts, first.iterations
 
     q_stuck = first.rows[-1]
     search = find_goal_configurations(
@@ -182,7 +217,8 @@ def _plan_qp(ctx: PlanContext, q0: NDArray, T_goal: NDArray) -> Outcome:
     if not solutions:
         if ctx.guarded:
             return Outcome(first.rows, iterations, note=note, search=search)
-        rows = first.rows + joint_line(q_stuck, closest.q, ctx.bounds.step)[1:]
+        line = joint_line(q_stuck, closest.q, ctx.bounds.step, opts.max_iterations)
+        rows = first.rows + line[1:]
         return Outcome(rows, iterations, Repair.JOINT_SPACE, note, search)
     solutions = [s for s in solutions if ctx.admissible(s.q)]
     if not solutions:
@@ -210,7 +246,8 @@ def _plan_qp(ctx: PlanContext, q0: NDArray, T_goal: NDArray) -> Outcome:
         if deviation <= on_screw:
             break
     if best is None:
-        return Outcome(first.rows, iterations, note=note + "; no repair reached the goal")
+        note += "; no repair reached the goal"
+        return Outcome(first.rows, iterations, note=note, exhausted=first.exhausted)
     best_note = _joined(note, best.note) if best.note else ""
     forced = None
     if best_deviation > on_screw:
@@ -248,12 +285,19 @@ def _result(
     note = out.note
     if m.reached(opts.position_tolerance, opts.orientation_tolerance):
         status = Status.JOINT_LIMITS_VIOLATED if m.violations else Status.REACHED
+    elif out.diverged:
+        status = Status.DIVERGED
     elif out.search is not None:
         status = Status.UNREACHABLE
         note = _unreachable_note(robot, T_goal, out.search, opts)
     elif out.exhausted:
         status = Status.MAX_ITERATIONS
-        note = f"the goal was not reached within {opts.max_iterations} iterations"
+        note = (
+            f"the goal was not reached within the iteration budget (max_iterations = "
+            f"{opts.max_iterations} QP solves a tracking attempt, {PLAN_BUDGET}x that a plan)"
+            if method == "qp"
+            else f"the goal was not reached within {opts.max_iterations} iterations"
+        )
     else:
         status = Status.STUCK
     if m.violations:
@@ -271,6 +315,8 @@ def _result(
     clear = None if avoid is None else avoid.path_clearance(q)
     reached = m.reached(opts.position_tolerance, opts.orientation_tolerance)
     blocked = None if clear is None else blocked_message(clear, opts.clearance, reached)
+    if blocked is None and avoid is not None and not reached:
+        blocked = _goal_inside(avoid, T_goal, opts.clearance)
     if blocked is not None:
         status, note = Status.BLOCKED, _joined(blocked, note)
     success = status is Status.REACHED and m.max_joint_step <= opts.max_step + 1e-12
@@ -297,6 +343,20 @@ def _result(
         closest_pair=None if clear is None else clear.minimum[1:],
         screw_leaves_reach=out.forced,
     )
+
+
+def _goal_inside(avoid: ObstacleAvoidance, T_goal: NDArray, clearance: float) -> str | None:
+    """Why the goal itself is blocked (its position inside or too near an obstacle), or None."""
+    hit = avoid.containing(T_goal[:3, 3])
+    if hit is None:
+        return None
+    where = (
+        f"inside obstacle {hit.obstacle!r} ({-hit.distance * 1e3:.1f} mm deep)"
+        if hit.distance < 0.0
+        else f"within the clearance {clearance * 1e3:.1f} mm of obstacle {hit.obstacle!r} "
+        f"({hit.distance * 1e3:.1f} mm)"
+    )
+    return f"obstacle {hit.obstacle!r} blocks the goal: the goal position itself is {where}"
 
 
 def _joined(first: str, rest: str) -> str:

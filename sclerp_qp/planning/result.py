@@ -27,6 +27,8 @@ class Status(str, Enum):
         ERROR: Planning raised an exception (:func:`~sclerp_qp.planning.batch.plan_many` keeps
             a batch going this way); ``message`` names it, ``q`` holds the start row alone (no
             rows when the start itself is unusable) and the figures are NaN.
+        DIVERGED: The ``pinv`` iteration diverged (a row would move a joint by more than pi, or
+            to a non-finite value); the path ends at the last row before it.
     """
 
     REACHED = "reached"
@@ -36,6 +38,7 @@ class Status(str, Enum):
     MAX_ITERATIONS = "max_iterations"
     BLOCKED = "blocked"
     ERROR = "error"
+    DIVERGED = "diverged"
 
     def __str__(self) -> str:
         return self.value

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import math
 import textwrap
+import threading
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
@@ -45,8 +47,17 @@ DEFAULT_VELOCITY_LIMITS = {"revolute": math.pi, "prismatic": 0.5}
 """Joint speed limit (rad/s, m/s) used when a model gives none."""
 
 UNLIMITED_HINGE_RANGE = 2.0 * math.pi
-"""An MJCF hinge without a range is given [-2π, 2π] (one full turn either way), written into the
-model so that mink sees the same limits. A slide joint without a range is refused."""
+"""An MJCF hinge without a range is given [-2π, 2π] rad (one full turn either way; written as
+±360 in a file whose ``<compiler angle>`` is degree, MuJoCo's default), written into the model so
+that mink sees the same limits. A slide joint without a range is refused."""
+
+MAX_LIMIT = 1e4
+"""Largest |joint limit| (rad or m) accepted: wider limits are not a joint's, and their
+differences overflow."""
+
+MASSLESS_MASS, MASSLESS_INERTIA = 1e-6, 1e-12
+"""Mass (kg) and inertia (kg m²) given to the bodies of a kinematics-only model (no inertials),
+which MuJoCo's compiler would refuse; kinematics do not depend on them."""
 
 DEFAULT_ACCELERATION_LIMITS = {"revolute": 2.0 * math.pi, "prismatic": 1.0}
 """Joint acceleration limit (rad/s², m/s²) used when a model gives none: the default speed
@@ -120,15 +131,16 @@ class Robot:
     door hinge; those stay at ``model.qpos0``). Joint vectors ``q`` have the robot's ``n``
     entries in the order of ``names``.
 
-    One :class:`mujoco.MjData` is shared by every call, so a Robot is not thread-safe. Copies for
-    other threads or processes come from :mod:`pickle` (or :func:`copy.deepcopy`): a Robot
-    pickles as the model text it was parsed from, its end-effector site and its joints, and is
-    rebuilt from them with the same changes (see :meth:`__reduce__`), so the copy's model, spec
-    and forward kinematics equal the original's bit for bit.
+    Each thread gets its own :class:`mujoco.MjData` (made on its first call), so one Robot may
+    be used, and planned with, from several threads at once. Copies for other processes come
+    from :mod:`pickle` (or :func:`copy.deepcopy`): a Robot pickles as the model text it was parsed
+    from, its end-effector site and its joints, and is rebuilt from them with the same changes
+    (see :meth:`__reduce__`), so the copy's model, spec and forward kinematics equal the
+    original's bit for bit.
 
     Attributes:
         model: The MuJoCo model.
-        data: The MuJoCo data that kinematics are computed in.
+        data: The MuJoCo data that kinematics are computed in (the calling thread's own).
         ee_site: Name of the end-effector site; ``site_id`` its id.
         n: Number of robot joints.
         names: Joint names.
@@ -163,6 +175,12 @@ class Robot:
             source: What ``spec`` was parsed from, unchanged, for pickling (None: MuJoCo's
                 XML of the spec is pickled instead).
         """
+        if not (isinstance(ee_site, str) and ee_site):
+            raise InvalidRobotError(f"ee_site must be a site or body name (str), got {ee_site!r}")
+        if joints is not None and (
+            isinstance(joints, str) or not all(isinstance(j, str) for j in joints)
+        ):
+            raise InvalidRobotError(f"joints must be a list of joint names, got {joints!r}")
         if spec.site(ee_site) is None:
             body = spec.body(ee_site)
             if body is None:
@@ -179,21 +197,25 @@ class Robot:
             if not joint.name:
                 joint.name = f"joint{i}"
                 xml = None
-        model = _compile(spec)
+        model, massless = _compile(spec)
+        if massless:
+            xml = None
         site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, ee_site)
         joint_ids = _robot_joints(model, site_id, ee_site, joints)
 
+        _check_ranges(spec, model, joint_ids)
         unlimited = [j for j in joint_ids if not model.jnt_limited[j]]
+        full_turn = 360.0 if spec.compiler.degree else UNLIMITED_HINGE_RANGE
         for j in unlimited:
             name = model.joint(j).name
             if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE:
                 raise InvalidRobotError(
                     f'slide joint {name!r} has no range; give it range="lower upper" (m)'
                 )
-            spec.joint(name).range = [-UNLIMITED_HINGE_RANGE, UNLIMITED_HINGE_RANGE]
+            spec.joint(name).range = [-full_turn, full_turn]
             spec.joint(name).limited = mujoco.mjtLimited.mjLIMITED_TRUE
         if unlimited:
-            model = _compile(spec)
+            model, _ = _compile(spec)
             xml = None
 
         self._spec = spec
@@ -201,7 +223,6 @@ class Robot:
         self._source = source
         self._joints = None if joints is None else tuple(joints)
         self.model = model
-        self.data = mujoco.MjData(model)
         self.ee_site = ee_site
         self.site_id = int(site_id)
         self.n = len(joint_ids)
@@ -229,16 +250,9 @@ class Robot:
         self._qpos_index = _as_index(self.qpos_adr)
         self._dof_index = _as_index(self.dof_adr)
         self._site_body = int(model.site_bodyid[site_id])
-        self._configuration: mink.Configuration | None = None
         self._origin = np.zeros(3)
-        self._jacp = np.zeros((3, model.nv))
-        self._jacr = np.zeros((3, model.nv))
-        # Views into self.data, which lives as long as the Robot; reading them is cheaper than
-        # indexing data.* on every call.
-        self._qpos = self.data.qpos
-        self._site_R = self.data.site_xmat[site_id].reshape(3, 3)
-        self._site_p = self.data.site_xpos[site_id]
-        mujoco.mj_kinematics(model, self.data)
+        self._local = threading.local()
+        self._workspace()
 
     # -- constructors ---------------------------------------------------------------------------
 
@@ -290,6 +304,11 @@ class Robot:
             UnknownChoiceError: An unknown joint type.
             InvalidTransformError: ``home`` is not a rigid transform.
         """
+        for key, value in (("names", names), ("joint_types", joint_types)):
+            if isinstance(value, str):
+                raise InvalidRobotError(
+                    f"{key} must be a list of strings, got the string {value!r}"
+                )
         n = _chain_length(
             axes=axes,
             points=points,
@@ -315,6 +334,10 @@ class Robot:
         for name, a, b in zip(names, lo, hi, strict=True):
             if a > b:
                 raise InvalidRobotError(f"joint {name!r}: lower limit {a:g} > upper limit {b:g}")
+            if max(abs(a), abs(b)) > MAX_LIMIT:
+                raise InvalidRobotError(
+                    f"joint {name!r}: limits [{a:g}, {b:g}] exceed +-{MAX_LIMIT:g} (rad or m)"
+                )
         if velocity_limits is None:
             speeds = np.array([DEFAULT_VELOCITY_LIMITS[k] for k in types])
         else:
@@ -364,6 +387,10 @@ class Robot:
                 MuJoCo's message), or the joints are unsuitable.
             UnknownChoiceError: If ``ee_site`` or a joint name does not exist (lists the names).
         """
+        if not isinstance(path_or_xml, (str, Path)):
+            raise InvalidRobotError(
+                f"path_or_xml must be a file path or MJCF text, got {type(path_or_xml).__name__}"
+            )
         text = str(path_or_xml)
         if isinstance(path_or_xml, str) and text.lstrip().startswith("<"):
             try:
@@ -375,7 +402,11 @@ class Robot:
         if not path.is_file():
             raise InvalidRobotError(f"model file {str(path)!r} does not exist")
         try:
-            spec = mujoco.MjSpec.from_file(str(path))
+            if path.suffix.lower() == ".mjcf":  # MuJoCo picks its decoder by the extension
+                spec = mujoco.MjSpec.from_string(path.read_text())
+                spec.modelfiledir = str(path.resolve().parent) + "/"
+            else:
+                spec = mujoco.MjSpec.from_file(str(path))
         except ValueError as exc:
             raise InvalidRobotError(f"MuJoCo cannot parse {str(path)!r}: {exc}") from exc
         if path.suffix.lower() == ".urdf":
@@ -458,14 +489,15 @@ class Robot:
     def configuration(self, q: ArrayLike | None = None) -> mink.Configuration:
         """A ``mink.Configuration`` of :attr:`model` at :meth:`qpos` ``(q)`` (``q_home`` if None).
 
-        One Configuration is kept per Robot and updated on every call (like :attr:`data`), so
-        hold on to the values you need, not to the object, across calls. Use it to set a mink
-        task's target, e.g. ``posture.set_target(robot.configuration(q_ref).q)``.
+        One Configuration is kept per Robot and thread and updated on every call (like
+        :attr:`data`), so hold on to the values you need, not to the object, across calls. Use it
+        to set a mink task's target, e.g. ``posture.set_target(robot.configuration(q_ref).q)``.
         """
-        if self._configuration is None:
-            self._configuration = mink.Configuration(self.model)
-        self._configuration.update(self.qpos(self.q_home if q is None else q))
-        return self._configuration
+        configuration = getattr(self._local, "configuration", None)
+        if configuration is None:
+            configuration = self._local.configuration = mink.Configuration(self.model)
+        configuration.update(self.qpos(self.q_home if q is None else q))
+        return configuration
 
     def limit_violation(self, q: ArrayLike) -> NDArray[np.float64]:
         """Per joint, how far ``q`` lies outside ``[lower, upper]`` (0 inside; rad or m)."""
@@ -478,12 +510,24 @@ class Robot:
 
     # -- kinematics -----------------------------------------------------------------------------
 
+    @property
+    def data(self) -> mujoco.MjData:
+        """The calling thread's MuJoCo data (kinematics of that thread's last call)."""
+        return self._workspace().data
+
+    def _workspace(self) -> _Workspace:
+        ws = getattr(self._local, "ws", None)
+        if ws is None:
+            ws = self._local.ws = _Workspace.of(self.model, self.site_id)
+        return ws
+
     def fk(self, q: ArrayLike) -> NDArray[np.float64]:
         """Forward kinematics: the 4x4 pose ``T_world_ee`` at ``q``."""
         q = self.check_q(q)
-        self._qpos[self._qpos_index] = q
-        mujoco.mj_kinematics(self.model, self.data)
-        return self._site_pose()
+        ws = self._workspace()
+        ws.qpos[self._qpos_index] = q
+        mujoco.mj_kinematics(self.model, ws.data)
+        return ws.site_pose()
 
     def jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
         """The 6 x n spatial Jacobian ``J_s(q)``: ``[v_s; ω_s] = J_s q̇``."""
@@ -498,21 +542,46 @@ class Robot:
         Returns:
             The 4x4 end-effector pose and the 6 x n spatial Jacobian, both fresh arrays.
         """
-        m, d = self.model, self.data
-        self._qpos[self._qpos_index] = q
+        ws = self._workspace()
+        m, d = self.model, ws.data
+        ws.qpos[self._qpos_index] = q
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         # The Jacobian of the body point at the world origin is the spatial Jacobian directly.
-        mujoco.mj_jac(m, d, self._jacp, self._jacr, self._origin, self._site_body)
+        mujoco.mj_jac(m, d, ws.jacp, ws.jacr, self._origin, self._site_body)
         J = np.empty((6, self.n))
-        J[:3] = self._jacp[:, self._dof_index]
-        J[3:] = self._jacr[:, self._dof_index]
-        return self._site_pose(), J
+        J[:3] = ws.jacp[:, self._dof_index]
+        J[3:] = ws.jacr[:, self._dof_index]
+        return ws.site_pose(), J
 
-    def _site_pose(self) -> NDArray[np.float64]:
+
+class _Workspace(NamedTuple):
+    """One thread's MjData and views into it (cheaper to read than ``data.*`` on every call)."""
+
+    data: mujoco.MjData
+    qpos: NDArray
+    site_R: NDArray
+    site_p: NDArray
+    jacp: NDArray
+    jacr: NDArray
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel, site_id: int) -> _Workspace:
+        data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, data)
+        return cls(
+            data,
+            data.qpos,
+            data.site_xmat[site_id].reshape(3, 3),
+            data.site_xpos[site_id],
+            np.zeros((3, model.nv)),
+            np.zeros((3, model.nv)),
+        )
+
+    def site_pose(self) -> NDArray[np.float64]:
         T = _IDENTITY.copy()
-        T[:3, :3] = self._site_R
-        T[:3, 3] = self._site_p
+        T[:3, :3] = self.site_R
+        T[:3, 3] = self.site_p
         return T
 
 
@@ -547,11 +616,65 @@ def _as_index(adr: NDArray[np.intp]) -> slice | NDArray[np.intp]:
     return adr
 
 
-def _compile(spec: mujoco.MjSpec) -> mujoco.MjModel:
+def _compile(spec: mujoco.MjSpec) -> tuple[mujoco.MjModel, bool]:
+    """The compiled model, and whether massless bodies had to be given a small inertia."""
     try:
-        return spec.compile()
+        return spec.compile(), False
+    except ValueError as exc:
+        if "mass and inertia" not in str(exc):
+            raise InvalidRobotError(f"MuJoCo cannot compile the model: {exc}") from exc
+    spec.compiler.boundmass = max(spec.compiler.boundmass, MASSLESS_MASS)
+    spec.compiler.boundinertia = max(spec.compiler.boundinertia, MASSLESS_INERTIA)
+    warnings.warn(
+        f"the model has moving bodies without mass or inertia (kinematics only); they are given "
+        f"{MASSLESS_MASS:g} kg and {MASSLESS_INERTIA:g} kg m^2 (compiler boundmass and "
+        "boundinertia), which does not change the kinematics",
+        stacklevel=4,
+    )
+    try:
+        return spec.compile(), True
     except ValueError as exc:
         raise InvalidRobotError(f"MuJoCo cannot compile the model: {exc}") from exc
+
+
+def _check_ranges(spec: mujoco.MjSpec, model: mujoco.MjModel, joint_ids: list[int]) -> None:
+    """Refuse a range with lower > upper (MuJoCo leaves it unlimited) or beyond :data:`MAX_LIMIT`;
+    warn when hinge ranges look like radians in a file whose angles are degrees."""
+    degree_like = []
+    for j in joint_ids:
+        name = model.joint(j).name
+        lo, hi = (float(x) for x in spec.joint(name).range)
+        limited = spec.joint(name).limited
+        given = limited == mujoco.mjtLimited.mjLIMITED_TRUE or (
+            limited == mujoco.mjtLimited.mjLIMITED_AUTO and (lo, hi) != (0.0, 0.0)
+        )
+        if given and lo > hi:
+            raise InvalidRobotError(
+                f'joint {name!r}: range="{lo:g} {hi:g}" has lower > upper; give "lower upper"'
+            )
+        lower, upper = model.jnt_range[j]
+        if model.jnt_limited[j] and max(abs(lower), abs(upper)) > MAX_LIMIT:
+            raise InvalidRobotError(
+                f"joint {name!r}: limits [{lower:g}, {upper:g}] exceed +-{MAX_LIMIT:g} (rad or m)"
+            )
+        hinge = model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE
+        if hinge and model.jnt_limited[j] and 0.0 < max(abs(lo), abs(hi)) <= 2.0 * math.pi:
+            degree_like.append(f"{name} [{lo:g}, {hi:g}]")
+    if (
+        spec.compiler.degree
+        and degree_like
+        and len(degree_like)
+        == sum(
+            model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE and model.jnt_limited[j]
+            for j in joint_ids
+        )
+    ):
+        warnings.warn(
+            "every hinge range is within +-2 pi although the model's angles are degrees "
+            f"(MuJoCo's default): {', '.join(degree_like)} read as degrees; add "
+            '<compiler angle="radian"/> if they are radians',
+            stacklevel=4,
+        )
 
 
 def _robot_joints(

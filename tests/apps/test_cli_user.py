@@ -104,11 +104,11 @@ def test_pinv_breaking_the_limits_beside_qp_is_no_failure(tmp_path, capsys):
     code, out, err = run([*argv, "--out", str(tmp_path / "both")], capsys)
     summary = json.loads((tmp_path / "both" / "summary.json").read_text())
     status = {m["method"]: m["status"] for m in summary["moves"]}
-    assert status == {"pinv": "joint_limits_violated", "qp": "reached"}
+    assert status["qp"] == "reached" and status["pinv"] in ("joint_limits_violated", "diverged")
     assert code == 0 and "failed" not in err
-    assert "leaves its limits" in out  # pinv's message is in the table
+    assert "diverged" in out or "leaves its limits" in out  # pinv's message is in the table
     code, _, err = run([*argv, "--method", "pinv", "--out", str(tmp_path / "pinv")], capsys)
-    assert code == 1 and "sclerp-qp: pinv/goal1 failed (joint_limits_violated)" in err
+    assert code == 1 and f"sclerp-qp: pinv/goal1 failed ({status['pinv']})" in err
 
 
 # --- planner options --------------------------------------------------------------------------

@@ -40,7 +40,7 @@ def test_unknown_repair_names_list_the_valid_ones():
     robot = sq.robots.baxter()
     with pytest.raises(sq.UnknownChoiceError, match=r"unknown repair 'nope'.*blend.*damped"):
         sq.plan(robot, np.zeros(7), robot.fk(np.full(7, 0.1)), repairs=("nope",))
-    with pytest.raises(sq.UnknownChoiceError, match="unknown repair 'blend'"):
+    with pytest.raises(sq.InvalidInputError, match="repairs must be a tuple of repair names"):
         sq.plan(robot, np.zeros(7), robot.fk(np.full(7, 0.1)), repairs="blend")
 
 

@@ -60,7 +60,7 @@ def test_deepcopy_is_an_independent_robot() -> None:
     q = (robot.lower + robot.upper) / 2.0
     T = twin.fk(q)
     robot.fk(robot.lower)  # moves the original's MjData only
-    np.testing.assert_array_equal(twin._site_pose(), T)
+    np.testing.assert_array_equal(twin._workspace().site_pose(), T)
     _assert_same_kinematics(robot, twin, samples=5)
 
 
