@@ -49,3 +49,18 @@ def test_planning_many_paths_runs_and_equals_planning_one_by_one():
     assert len(results) == len(jobs) == 9 and len(results[-1]) == 2
     for (q, T), res in zip(jobs[:-1], results[:-1], strict=True):
         assert (res.q == sq.plan(robot, q, T).q).all()
+
+
+def test_mink_tasks_and_limits_block_runs():
+    import numpy as np
+
+    import sclerp_qp as sq
+
+    code = _block("### Your own mink tasks and limits")
+    assert len([line for line in code.splitlines() if line.strip()]) <= 10
+    scope: dict = {"np": np, "sq": sq}
+    exec(compile(code, "README.md", "exec"), scope)
+    res, robot, q0 = scope["res"], scope["robot"], scope["q0"]
+    assert res.success
+    assert np.abs(np.diff(res.q[:, 3])).max() <= 0.003 + 1e-9
+    assert abs(robot.fk(res.q[-1])[:3, 3] - robot.fk(q0 + 0.3)[:3, 3]).max() <= 1e-4
