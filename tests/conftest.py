@@ -1,10 +1,13 @@
-"""Shared test set-up: a deterministic hypothesis profile for CI."""
+"""Shared test set-up: a deterministic hypothesis profile for CI, and the bundled robots."""
 
 from __future__ import annotations
 
 import os
 
+import pytest
 from hypothesis import HealthCheck, settings
+
+import sclerp_qp as sq
 
 # CI (and anyone who sets HYPOTHESIS_PROFILE=ci) draws the same examples on every run and keeps
 # no example database, so a run neither flakes nor replays a failure from an earlier one.
@@ -18,3 +21,9 @@ settings.register_profile(
 settings.load_profile(
     os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "default")
 )
+
+
+@pytest.fixture(scope="session")
+def baxter() -> sq.Robot:
+    """The seed's Baxter arm, shared by every test that only reads it."""
+    return sq.robots.baxter()

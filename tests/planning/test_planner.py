@@ -38,11 +38,6 @@ def _inside(robot, q):
 
 
 @pytest.fixture(scope="module")
-def baxter():
-    return robots.baxter()
-
-
-@pytest.fixture(scope="module")
 def door_paths(baxter):
     return {m: sq.plan_sequence(baxter, np.zeros(7), DOOR, method=m) for m in sq.METHODS}
 

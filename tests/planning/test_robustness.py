@@ -16,11 +16,6 @@ from sclerp_qp.planning.tracker import MAX_SCREW_ROWS, joint_line, screw_rows
 Q_L = [0.3, -0.5, 0.2, 1.2, 0.1, 0.4, 0.0]
 
 
-@pytest.fixture(scope="module")
-def baxter():
-    return sq.robots.baxter()
-
-
 def _plan_guarded(*args, timeout: float = 300.0, **kwargs) -> sq.PlanResult:
     """``plan`` in a thread: a hang fails the test instead of stalling the run."""
     out: list = []

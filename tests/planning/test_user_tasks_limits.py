@@ -12,11 +12,6 @@ from sclerp_qp.apps.bench.plan import make_cases
 Q_START = np.array([0.3, -0.5, 0.2, 1.2, 0.1, 0.4, 0.0])
 
 
-@pytest.fixture(scope="module")
-def baxter():
-    return sq.robots.baxter()
-
-
 def _reached(robot, res, T_goal):
     T = robot.fk(res.q[-1])
     return bool(np.linalg.norm(T[:3, 3] - T_goal[:3, 3]) <= 1e-4)
