@@ -30,12 +30,17 @@ it, set up once per candidate with its data updated in place (a retry with a sma
 changes only the bounds, so OSQP does not refactor), warm-started, to a moderate accuracy: the
 ratio test judges every step, so an inexact QP solution costs a retry, not a wrong path.
 
-Several initial paths (:func:`initial_paths`) are screened cheaply at a quarter of the waypoints
-(and four times the step bound), and the best are refined at full resolution.
+Several initial paths (:func:`initial_paths`) are ranked by their largest error before any QP
+(forward kinematics only); the best are screened by a few SQP iterations at a quarter of the
+waypoints (and four times the step bound), and the best of those refined at full resolution,
+warm-started from the screened path's trust region and epigraph multipliers. A candidate's SQP
+stops as soon as it stalls. The QP's index layout is built once per K and its sparsity pattern
+sorted once per candidate.
 """
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Callable, Sequence
@@ -178,11 +183,13 @@ class OptimizerOptions:
             (m/rad^2 per metre of error), so that it stays small beside the deviation.
         goal_weight: Weight of the last row's squared pose error, over ``s``; the polish of
             :func:`optimize_path` closes what is left.
+        stall: A candidate's SQP stops once two iterations have lowered its largest error by
+            less than this fraction of it (0: run every iteration).
     """
 
     waypoints: int = 100
     coarsening: int = 4
-    prescreen: int = 8
+    prescreen: int = 6
     screen_iterations: int = 6
     keep: int = 2
     iterations: int = 15
@@ -190,6 +197,7 @@ class OptimizerOptions:
     mean_weight: float = 0.3
     smooth_weight: float = 0.1
     goal_weight: float = 100.0
+    stall: float = 0.005
 
     def __post_init__(self) -> None:
         for name in ("waypoints", "coarsening", "prescreen", "keep"):
@@ -197,6 +205,8 @@ class OptimizerOptions:
                 raise InvalidInputError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.screen_iterations < 0 or self.iterations < 0:
             raise InvalidInputError("screen_iterations and iterations must be >= 0")
+        if not (np.isfinite(self.stall) and self.stall >= 0.0):
+            raise InvalidInputError(f"stall must be a number >= 0, got {self.stall!r}")
         for name in ("trust_region", "mean_weight", "smooth_weight", "goal_weight"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0.0):
@@ -350,6 +360,13 @@ def _monotone_tau(problem: PathProblem, rows: NDArray, samples: int = 101) -> ND
     (The rows' own nearest taus, made monotone by a running maximum, can put every row after an
     early visit near the goal at the goal's end of the screw.)
     """
+    return _monotone_tau_and_error(problem, rows, samples)[0]
+
+
+def _monotone_tau_and_error(
+    problem: PathProblem, rows: NDArray, samples: int = 101
+) -> tuple[NDArray, float]:
+    """:func:`_monotone_tau` and the largest combined error of a row at its tau (FK only)."""
     taus, d = _distances(problem, rows, samples)
     K, G = d.shape
     cost = d**2
@@ -362,10 +379,12 @@ def _monotone_tau(problem: PathProblem, rows: NDArray, samples: int = 101) -> ND
         cost[k] += best
     g = G - 1
     out = np.empty(K)
+    worst = 0.0
     for k in range(K - 1, -1, -1):
         out[k] = taus[g]
+        worst = max(worst, float(d[k, g]))
         g = choice[k, g]
-    return out
+    return out, worst
 
 
 # --- the optimiser ----------------------------------------------------------------------------
@@ -415,10 +434,13 @@ def optimize_path(
     for i, rows in enumerate(paths):
         K = _waypoints(rows, problem.step, opts.waypoints)
         Kc = max(4, math.ceil(K / opts.coarsening))
-        coarse.append((i, K, _Sqp(problem, q0, _resample(rows, Kc), opts, step_scale=K / Kc)))
-    coarse.sort(key=lambda c: c[2].worst)  # the largest error before any QP: FK only
+        rows_c = _resample(rows, Kc)
+        tau, worst = _monotone_tau_and_error(problem, rows_c)
+        coarse.append((worst, i, K, rows_c, tau))
+    coarse.sort(key=lambda c: c[0])  # the largest error before any QP: FK only
     screened = []
-    for i, K, sqp in coarse[: opts.prescreen]:
+    for _, i, K, rows_c, tau in coarse[: opts.prescreen]:
+        sqp = _Sqp(problem, q0, rows_c, opts, step_scale=K / len(rows_c), tau=tau)
         sqp.run(opts.screen_iterations)
         solves += sqp.solves
         screened.append((sqp.worst, i, K, sqp))
@@ -426,6 +448,7 @@ def optimize_path(
     best: OptimizedPath | None = None
     for _, i, K, coarse in screened[: opts.keep]:
         fine = _Sqp(problem, q0, _upsample(coarse.best_rows, K), opts)
+        fine.warm_start(coarse)
         fine.run(opts.iterations)
         solves += fine.solves
         result = _finish(problem, q0, fine.best_rows, i, paths[i][-1])
@@ -433,7 +456,7 @@ def optimize_path(
             continue
         if best is None or (result.reached, -result.deviation) > (best.reached, -best.deviation):
             best = result
-    return None if best is None else best._replace(qp_solves=solves)
+    return None if best is None else _with_screw_deviation(problem, best)._replace(qp_solves=solves)
 
 
 def _waypoints(rows: NDArray, step: NDArray, minimum: int) -> int:
@@ -487,6 +510,8 @@ _OSQP = {
 }
 
 
+_FINE_MIN_RADIUS = 0.03  # the smallest trust region a refined path starts with
+
 _USABLE = ("solved", "solved inaccurate", "maximum iterations reached")
 """OSQP outcomes whose iterate is a usable step (the ratio test judges it by FK anyway)."""
 
@@ -508,12 +533,13 @@ class _Sqp:
         rows: NDArray,
         opts: OptimizerOptions,
         step_scale: float = 1.0,
+        tau: NDArray | None = None,
     ) -> None:
         self.problem, self.opts, self.q_start = problem, opts, q_start
         self.K, self.n = rows.shape
         self.step = _STEP_MARGIN * step_scale * problem.step
         self.Q = rows.copy()
-        self.tau = _monotone_tau(problem, rows)
+        self.tau = _monotone_tau(problem, rows) if tau is None else np.array(tau, dtype=float)
         self.tau[-1] = 1.0
         self.radius = opts.trust_region
         self.lam = np.zeros(self.K)  # multipliers of the epigraph rows (sum 1 once solved)
@@ -524,6 +550,19 @@ class _Sqp:
         self.worst = float(self.terms.c.max())
         self.best_rows = self.rows_with_start
         self._build_constant()
+
+    def warm_start(self, coarse: _Sqp) -> None:
+        """Start from a screened path's trust region and its epigraph multipliers.
+
+        A refined path is the screened one upsampled, so the screened path's trust region (at
+        least ``_FINE_MIN_RADIUS``) and multipliers ``lambda`` (spread over the finer rows, same
+        sum) fit it: the first QPs get the minimax's curvature ``sum_k lambda_k C_k`` instead of
+        none, and do not waste their retries on a radius the screening already shrank.
+        """
+        self.radius = min(self.opts.trust_region, max(coarse.radius, _FINE_MIN_RADIUS))
+        lam = _upsample(np.concatenate([[0.0], coarse.lam])[:, None], self.K)[:, 0]
+        if lam.sum() > 0.0:
+            self.lam = lam * (coarse.lam.sum() / lam.sum())
 
     @property
     def rows_with_start(self) -> NDArray:
@@ -588,24 +627,25 @@ class _Sqp:
     # -- the QP's structure ------------------------------------------------------------------
 
     def _build_constant(self) -> None:
-        K, n = self.K, self.n
-        b = n + 1
-        self.t_index = K * b
-        # P: a dense upper triangle per block, plus the smoothness couplings of each joint.
-        iu, ju = np.triu_indices(b)
-        blocks = np.arange(K)[:, None] * b
-        self._P_rows_bd = (blocks + iu[None]).ravel()
-        self._P_cols_bd = (blocks + ju[None]).ravel()
-        self._iu, self._ju = iu, ju
-        D = sp.diags([1.0, -2.0, 1.0], [0, 1, 2], shape=(K - 1, K + 1)).tocsc()[:, 1:]
-        if K < 2:
-            D = sp.csc_matrix((0, K))
-        S = sp.kron(D.T @ D, sp.eye(n)).tocoo()  # over the q's only, (K n) x (K n)
-        keep = S.row <= S.col
-        qi = lambda r: (r // n) * b + r % n  # noqa: E731
-        self._P_rows_s, self._P_cols_s = qi(S.row[keep]), qi(S.col[keep])
-        self._P_vals_s = self.opts.smooth_weight * S.data[keep]
-        self._D = D
+        self.t_index = self.K * (self.n + 1)
+        (
+            self._P_rows_bd,
+            self._P_cols_bd,
+            self._iu,
+            self._ju,
+            self._P_rows_s,
+            self._P_cols_s,
+            self._P_vals_s,
+            self._D,
+        ) = _constant_structure(self.K, self.n, self.opts.smooth_weight)
+        self._patterns: dict = {}
+
+    def _matrix(self, key: tuple, rows: NDArray, cols: NDArray, vals: NDArray, nc: int, nr: int):
+        """The CSC matrix of COO triplets, the pattern sorted once per ``key`` (same layout)."""
+        pattern = self._patterns.get(key)
+        if pattern is None:
+            pattern = self._patterns[key] = _Pattern(rows, cols, nc, nr)
+        return pattern.matrix(vals)
 
     def _qp(self, terms: _Terms, scale: float, G_rows: list | None):
         """The QP data (P, q, A, and the bounds' constant part) at the current iterate."""
@@ -623,7 +663,7 @@ class _Sqp:
         P_vals = np.concatenate([H[:, self._iu, self._ju].ravel(), scale * self._P_vals_s])
         P_rows = np.concatenate([self._P_rows_bd, self._P_rows_s])
         P_cols = np.concatenate([self._P_cols_bd, self._P_cols_s])
-        P = _csc(P_rows, P_cols, P_vals, nv)
+        P = self._matrix(("P", nv), P_rows, P_cols, P_vals, nv, nv)
         lin = np.zeros(nv)
         grad = a[:, None] * np.einsum("kij,ki->kj", WM, terms.e * _W)
         # Smoothness: 0.5 s |D (Q + dQ) + d0|^2 with d0 the q_start column's part.
@@ -673,7 +713,9 @@ class _Sqp:
                 extra_l.append(np.full(m, -np.inf))
                 extra_u.append(h - G @ d[k])
                 r += m
-        A = _csc(np.concatenate(rows), np.concatenate(cols), np.concatenate(vals), nv, r)
+        key = ("A", nv, r, None if G_rows is None else tuple(len(h) for _, h in G_rows))
+        coo = (np.concatenate(rows), np.concatenate(cols), np.concatenate(vals))
+        A = self._matrix(key, *coo, nv, r)
         extra = (
             (np.concatenate(extra_l), np.concatenate(extra_u)) if extra_l else (np.zeros(0),) * 2
         )
@@ -728,6 +770,7 @@ class _Sqp:
     def run(self, iterations: int) -> None:
         """Up to ``iterations`` accepted or rejected trust-region steps."""
         G_rows, violation = self._extra_rows(self.rows_with_start)
+        history = [self.worst]
         for _ in range(iterations):
             scale = max(float(self.terms.c.max()), _MIN_SCALE)
             merit = self._merit(self.terms, self.Q, violation, scale)
@@ -775,6 +818,9 @@ class _Sqp:
                 self.best_rows = self.rows_with_start
             if not accepted or self.radius < 1e-6:
                 return
+            history.append(self.worst)
+            if len(history) > 2 and history[-3] - history[-1] <= self.opts.stall * history[-1]:
+                return  # stalled: two iterations gained less than ``stall`` of the error
 
     def _model(self, terms: _Terms, dQ, dtau, scale, x, G_rows) -> float:
         delta = np.concatenate([dQ, dtau[:, None]], axis=1)
@@ -813,15 +859,46 @@ class _Sqp:
         return x
 
 
-def _csc(rows: NDArray, cols: NDArray, vals: NDArray, n_cols: int, n_rows: int | None = None):
-    """A CSC matrix from COO triplets, duplicates summed, stored zeros kept (a fixed pattern)."""
-    n_rows = n_cols if n_rows is None else n_rows
-    key = cols.astype(np.int64) * n_rows + rows
-    uniq, inv = np.unique(key, return_inverse=True)
-    data = np.bincount(inv, weights=vals, minlength=len(uniq))
-    indices = (uniq % n_rows).astype(np.int32)
-    indptr = np.searchsorted(uniq // n_rows, np.arange(n_cols + 1)).astype(np.int32)
-    return sp.csc_matrix((data, indices, indptr), shape=(n_rows, n_cols))
+@functools.lru_cache(maxsize=32)
+def _constant_structure(K: int, n: int, smooth_weight: float) -> tuple:
+    """The QP's fixed index layout for K waypoints of n joints (shared by every candidate).
+
+    P: a dense upper triangle per ``(n+1)``-block, plus the smoothness couplings of each joint
+    (``D`` the second-difference operator over the waypoints, ``q_start`` column dropped).
+    """
+    b = n + 1
+    iu, ju = np.triu_indices(b)
+    blocks = np.arange(K)[:, None] * b
+    rows_bd = (blocks + iu[None]).ravel()
+    cols_bd = (blocks + ju[None]).ravel()
+    D = sp.diags([1.0, -2.0, 1.0], [0, 1, 2], shape=(K - 1, K + 1)).tocsc()[:, 1:]
+    if K < 2:
+        D = sp.csc_matrix((0, K))
+    S = sp.kron(D.T @ D, sp.eye(n)).tocoo()  # over the q's only, (K n) x (K n)
+    keep = S.row <= S.col
+    qi = lambda r: (r // n) * b + r % n  # noqa: E731
+    vals_s = smooth_weight * S.data[keep]
+    return rows_bd, cols_bd, iu, ju, qi(S.row[keep]), qi(S.col[keep]), vals_s, D
+
+
+class _Pattern:
+    """A CSC sparsity pattern of COO triplets: sorted once, filled often.
+
+    Duplicates are summed and stored zeros kept, so the pattern is fixed and OSQP can update
+    its matrices in place.
+    """
+
+    def __init__(self, rows: NDArray, cols: NDArray, n_cols: int, n_rows: int) -> None:
+        key = cols.astype(np.int64) * n_rows + rows
+        uniq, self.inv = np.unique(key, return_inverse=True)
+        self.size = len(uniq)
+        self.indices = (uniq % n_rows).astype(np.int32)
+        self.indptr = np.searchsorted(uniq // n_rows, np.arange(n_cols + 1)).astype(np.int32)
+        self.shape = (n_rows, n_cols)
+
+    def matrix(self, vals: NDArray) -> sp.csc_matrix:
+        data = np.bincount(self.inv, weights=vals, minlength=self.size)
+        return sp.csc_matrix((data, self.indices, self.indptr), shape=self.shape, copy=False)
 
 
 # --- finishing --------------------------------------------------------------------------------
@@ -830,7 +907,7 @@ def _csc(rows: NDArray, cols: NDArray, vals: NDArray, n_cols: int, n_rows: int |
 def _finish(
     problem: PathProblem, q_start: NDArray, rows: NDArray, candidate: int, q_goal: NDArray
 ) -> OptimizedPath | None:
-    """Clip, polish the goal, densify, verify the extra rows; the figures by FK.
+    """Clip, polish the goal, densify, verify the extra rows; the combined deviation by FK.
 
     If the polish does not reach the goal, a joint line to ``q_goal`` (the candidate's own last
     row before optimisation) follows, when that configuration reaches it.
@@ -847,9 +924,15 @@ def _finish(
     poses = _poses(problem.robot, rows)
     T_start = problem.motion.at(0.0)
     reached = _reaches(problem, rows[-1])
-    dev_p, dev_r = screw_deviation(poses, T_start, problem.T_goal)
     dev = float(combined_deviations(poses, T_start, problem.T_goal, ORIENTATION_WEIGHT).max())
-    return OptimizedPath(rows, reached, dev, dev_p, dev_r, candidate, 0)
+    return OptimizedPath(rows, reached, dev, math.nan, math.nan, candidate, 0)
+
+
+def _with_screw_deviation(problem: PathProblem, path: OptimizedPath) -> OptimizedPath:
+    """``path`` with its position and orientation deviations (by FK), for the chosen one only."""
+    poses = _poses(problem.robot, path.rows)
+    dev_p, dev_r = screw_deviation(poses, problem.motion.at(0.0), problem.T_goal)
+    return path._replace(deviation_position=dev_p, deviation_orientation=dev_r)
 
 
 def _reaches(problem: PathProblem, q: NDArray) -> bool:
