@@ -45,3 +45,33 @@ def rotation_angle(R: NDArray) -> NDArray:
         axis=-1,
     )
     return np.arctan2(0.5 * np.linalg.norm(skew, axis=-1), 0.5 * (tr - 1.0))
+
+
+def rotation_vectors(R: NDArray) -> NDArray:
+    """The rotation vectors of ``R`` (K, 3, 3), vectorised; exact near pi (such rows go through
+    :func:`rotation_vector`)."""
+    w = np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], 1)
+    s = 0.5 * np.linalg.norm(w, axis=1)
+    c = np.clip(0.5 * (np.trace(R, axis1=1, axis2=2) - 1.0), -1.0, 1.0)
+    theta = np.arctan2(s, c)
+    factor = np.where(theta < 1e-9, 0.5, theta / (2.0 * np.maximum(s, 1e-300)))
+    out = factor[:, None] * w
+    for k in np.flatnonzero(np.pi - theta <= 1e-4):
+        out[k] = rotation_vector(R[k])
+    return out
+
+
+def left_jacobian_inverse(phi: NDArray) -> NDArray:
+    """``J_l^-1(phi) = I - [phi]/2 + (1/θ² - (1 + cos θ)/(2 θ sin θ)) [phi]²``, (K, 3, 3)."""
+    theta = np.linalg.norm(phi, axis=1)
+    small = theta < 1e-4
+    th = np.where(small, 1.0, theta)
+    coef = np.where(
+        small,
+        1.0 / 12.0 + theta**2 / 720.0,
+        1.0 / th**2 - (1.0 + np.cos(th)) / (2.0 * th * np.sin(np.minimum(th, np.pi - 1e-9))),
+    )
+    P = np.zeros((len(phi), 3, 3))
+    P[:, 0, 1], P[:, 0, 2], P[:, 1, 2] = -phi[:, 2], phi[:, 1], -phi[:, 0]
+    P[:, 1, 0], P[:, 2, 0], P[:, 2, 1] = phi[:, 2], -phi[:, 1], phi[:, 0]
+    return np.eye(3) + -0.5 * P + coef[:, None, None] * (P @ P)

@@ -55,10 +55,11 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import InvalidInputError
 from ..geometry.screw import ScrewMotion
 from ..geometry.se3 import point_jacobian, pose_error
-from ..geometry.so3 import rotation_vector
+from ..geometry.so3 import left_jacobian_inverse, rotation_angle, rotation_vectors
 from ..ik.qp import QpWeights, qp_step
 from ..robot.kinematic import Kinematic
 from .evaluate import combined_deviations, screw_deviation
+from .tracker import joint_line
 
 ORIENTATION_WEIGHT = 0.1
 """Metres of deviation one radian of orientation deviation counts as (m/rad)."""
@@ -328,11 +329,8 @@ def _meet(
 
 
 def _joint_line(q_a: NDArray, q_b: NDArray, step: NDArray) -> NDArray:
-    """Rows on the joint-space line from ``q_a`` to ``q_b`` (both ends), each step within step."""
-    k = max(1, math.ceil(float(np.max(np.abs(q_b - q_a) / step))))
-    rows = q_a + (q_b - q_a) * (np.arange(k + 1) / k)[:, None]
-    rows[-1] = q_b
-    return rows
+    """:func:`~sclerp_qp.planning.tracker.joint_line` as an (N, n) array."""
+    return np.array(joint_line(q_a, q_b, step))
 
 
 def _distances(problem: PathProblem, rows: NDArray, samples: int) -> tuple[NDArray, NDArray]:
@@ -341,7 +339,7 @@ def _distances(problem: PathProblem, rows: NDArray, samples: int) -> tuple[NDArr
     taus = np.linspace(0.0, 1.0, samples)
     path = problem.motion.at(taus)
     d = np.linalg.norm(path[None, :, :3, 3] - poses[:, None, :3, 3], axis=2)
-    d += ORIENTATION_WEIGHT * _angle(
+    d += ORIENTATION_WEIGHT * rotation_angle(
         np.swapaxes(path[None, :, :3, :3], 2, 3) @ poses[:, None, :3, :3]
     )
     return taus, d
@@ -581,14 +579,14 @@ class _Sqp:
         Rt = Tt[:, :3, :3]
         e = np.empty((K, 6))
         e[:, :3] = Tt[:, :3, 3] - p
-        e[:, 3:] = _log(Rt @ np.swapaxes(R, 1, 2))
+        e[:, 3:] = rotation_vectors(Rt @ np.swapaxes(R, 1, 2))
         Jw = J[:, 3:]
         Jp = J[:, :3] - np.cross(p[:, None, :], np.swapaxes(Jw, 1, 2)).swapaxes(1, 2)
         xi = self.problem.motion.twist
         M = np.empty((K, 6, n + 1))
         M[:, :3, :n] = -Jp
         M[:, :3, n] = Rt @ xi[3:]
-        Jl_inv = _left_jacobian_inverse(e[:, 3:])
+        Jl_inv = left_jacobian_inverse(e[:, 3:])
         M[:, 3:, :n] = -np.swapaxes(Jl_inv, 1, 2) @ Jw  # J_r^-1(phi) = J_l^-1(phi)^T
         M[:, 3:, n] = (Jl_inv @ (Rt @ xi[:3])[:, :, None])[:, :, 0]
         c = np.linalg.norm(e[:, :3], axis=1)
@@ -1033,41 +1031,3 @@ def _honour(fn: RowConstraints, a: NDArray, b: NDArray, depth: int) -> NDArray |
 
 def _poses(robot: Kinematic, rows: NDArray) -> NDArray:
     return np.stack([robot.kinematics(q)[0] for q in rows])
-
-
-def _angle(R: NDArray) -> NDArray:
-    tr = np.trace(R, axis1=-2, axis2=-1)
-    skew = np.stack(
-        [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]],
-        axis=-1,
-    )
-    return np.arctan2(0.5 * np.linalg.norm(skew, axis=-1), 0.5 * (tr - 1.0))
-
-
-def _log(R: NDArray) -> NDArray:
-    """Rotation vectors of ``R`` (K, 3, 3), exact near pi (rows there go through so3)."""
-    w = np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], 1)
-    s = 0.5 * np.linalg.norm(w, axis=1)
-    c = np.clip(0.5 * (np.trace(R, axis1=1, axis2=2) - 1.0), -1.0, 1.0)
-    theta = np.arctan2(s, c)
-    factor = np.where(theta < 1e-9, 0.5, theta / (2.0 * np.maximum(s, 1e-300)))
-    out = factor[:, None] * w
-    for k in np.flatnonzero(np.pi - theta <= 1e-4):
-        out[k] = rotation_vector(R[k])
-    return out
-
-
-def _left_jacobian_inverse(phi: NDArray) -> NDArray:
-    """``J_l^-1(phi) = I - [phi]/2 + (1/θ² - (1 + cos θ)/(2 θ sin θ)) [phi]²``, (K, 3, 3)."""
-    theta = np.linalg.norm(phi, axis=1)
-    small = theta < 1e-4
-    th = np.where(small, 1.0, theta)
-    coef = np.where(
-        small,
-        1.0 / 12.0 + theta**2 / 720.0,
-        1.0 / th**2 - (1.0 + np.cos(th)) / (2.0 * th * np.sin(np.minimum(th, np.pi - 1e-9))),
-    )
-    P = np.zeros((len(phi), 3, 3))
-    P[:, 0, 1], P[:, 0, 2], P[:, 1, 2] = -phi[:, 2], phi[:, 1], -phi[:, 0]
-    P[:, 1, 0], P[:, 2, 0], P[:, 2, 1] = phi[:, 2], -phi[:, 1], phi[:, 0]
-    return np.eye(3) + -0.5 * P + coef[:, None, None] * (P @ P)
