@@ -565,6 +565,16 @@ def _add_batch_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _non_negative_number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value >= 0.0):
+        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}")
+    return value
+
+
 def _positive_number(text: str) -> float:
     try:
         value = float(text)
@@ -714,7 +724,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="also avoid the static geoms of the model file (e.g. a door leaf, a table)",
     )
     plan.add_argument(
-        "--clearance", type=float, default=0.01, metavar="M", help="clearance (m, default 0.01)"
+        "--clearance",
+        type=_non_negative_number,
+        default=0.01,
+        metavar="M",
+        help="clearance (m, >= 0, default 0.01)",
     )
     _add_output_options(plan, "results/plan")
     _add_planner_options(plan)

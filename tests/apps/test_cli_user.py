@@ -277,3 +277,11 @@ def test_files_beside_an_old_summary_without_a_file_list_are_listed_stale(tmp_pa
     summary = json.loads((out / "summary.json").read_text())
     assert summary["stale"] == ["qp/frame_1_goal1.png"]
     assert not (out / "qp" / "goal3.csv").exists()
+
+
+def test_a_negative_clearance_is_refused_with_or_without_obstacles(tmp_path, capsys):
+    for extra in ([], ["--obstacle", "sphere:0.5,0.5,0.5,0.05"]):
+        argv = [*SCARA, "--goal", REACHABLE, "--clearance", "-0.01", *extra]
+        code, _, err = run([*argv, "--out", str(tmp_path / "out")], capsys)
+        assert code == 2 and "--clearance: must be a number >= 0" in err
+        assert not (tmp_path / "out").exists()  # refused before planning
