@@ -3,8 +3,10 @@
 A repaired path that leaves the screw may do so because it must: some poses ``T(tau)`` of the
 screw are reached by no configuration inside the limits. :func:`screw_reach` samples the screw on
 a tau grid and runs a multi-start IK inside the limits on each pose, seeded by continuation from
-the previous tau, by the path's own row at that fraction and by three random configurations, then
-24 more random starts where those fail. A pose that no start reaches within the tolerances is
+the previous tau, by the path's row nearest that pose and by three random configurations, then
+24 more random starts where those fail. The path's rows are configurations inside the limits
+too: a pose one of them reaches counts as reached, and none is called farther from reach than
+the nearest row. A pose that no start reaches within the tolerances is
 outside the reach found; its distance is that of the closest pose found, position + 0.1 m/rad
 orientation. The estimate is one-sided: "unreachable" means not found.
 """
@@ -17,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..geometry.screw import ScrewMotion
+from ..geometry.so3 import rotation_angle
 from ..ik.multistart import IkSolution, solve_from
 from ..robot.kinematic import Kinematic
 
@@ -46,7 +49,7 @@ class ForcedDeviation(NamedTuple):
         return (
             f"no configuration inside the limits was found reaching the screw for tau in "
             f"[{a:.2f}, {b:.2f}] (the closest pose found is up to {self.position * 1e3:.1f} mm and "
-            f"{self.orientation:.3f} rad away): that much deviation is forced"
+            f"{self.orientation:.3f} rad away): the limits likely force up to that much deviation there"
         )
 
 
@@ -72,14 +75,18 @@ def screw_reach(
     """
     taus = np.linspace(0.0, 1.0, GRID)
     tol = (position_tolerance, orientation_tolerance)
+    poses = np.array([robot.kinematics(q)[0] for q in rows])
     previous = rows[0]
     missed: list[tuple[float, IkSolution]] = []
     for tau in taus:
         T_tau = motion.at(tau)
-        row = rows[round(tau * (len(rows) - 1))]
-        starts = [previous, row, *(rng.uniform(robot.lower, robot.upper) for _ in range(3))]
+        witness = _nearest_row(poses, rows, T_tau)  # the path's rows are in-limit witnesses
+        if witness.reaches(*tol):
+            previous = witness.q
+            continue
+        starts = [previous, witness.q, *(rng.uniform(robot.lower, robot.upper) for _ in range(3))]
         solutions: list[IkSolution] = []
-        attempts = solve_from(robot, T_tau, starts, tol, solver, 1, solutions)
+        attempts = [witness, *solve_from(robot, T_tau, starts, tol, solver, 1, solutions)]
         if not solutions:
             nearest = min(attempts, key=lambda a: a.error).q
             more = [nearest, *(rng.uniform(robot.lower, robot.upper) for _ in range(24))]
@@ -96,3 +103,11 @@ def screw_reach(
     return ForcedDeviation(
         (missed[0][0], missed[-1][0]), worst.error, worst.position_error, worst.orientation_error
     )
+
+
+def _nearest_row(poses: NDArray, rows: NDArray, T: NDArray) -> IkSolution:
+    """The row whose pose is nearest ``T`` (position + 0.1 m/rad orientation), as an attempt."""
+    position = np.linalg.norm(poses[:, :3, 3] - T[:3, 3], axis=1)
+    orientation = rotation_angle(np.swapaxes(poses[:, :3, :3], 1, 2) @ T[:3, :3])
+    k = int(np.argmin(position + 0.1 * orientation))
+    return IkSolution(rows[k].copy(), float(position[k]), float(orientation[k]))

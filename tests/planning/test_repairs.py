@@ -72,7 +72,7 @@ def test_a_forced_deviation_is_reported_with_the_stretch_of_the_screw():
     assert forced is not None
     a, b = forced.tau_range
     assert 0.0 < a <= b < 1.0 and forced.distance > 1e-3
-    assert "that much deviation is forced" in res.message
+    assert "the limits likely force up to that much deviation" in res.message
     # no row of the path reaches the screw there closer than the forced distance, to first order
     assert res.max_deviation_position + 0.1 * res.max_deviation_orientation >= 0.5 * forced.distance
 
