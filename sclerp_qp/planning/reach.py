@@ -49,7 +49,8 @@ class ForcedDeviation(NamedTuple):
         return (
             f"no configuration inside the limits was found reaching the screw for tau in "
             f"[{a:.2f}, {b:.2f}] (the closest pose found is up to {self.position * 1e3:.1f} mm and "
-            f"{self.orientation:.3f} rad away): the limits likely force up to that much deviation there"
+            f"{self.orientation:.3f} rad away): the limits likely force up to that much "
+            "deviation there"
         )
 
 
