@@ -641,6 +641,23 @@ def _add_planner_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _bench_command(
+    bench_sub: argparse._SubParsersAction,
+    name: str,
+    help: str,
+    func: Callable[[argparse.Namespace], int],
+    cases: tuple[int, str] | None = None,
+) -> argparse.ArgumentParser:
+    """A ``bench`` subcommand with ``--out``, ``--quick`` and, given ``cases``, ``--cases``."""
+    p = bench_sub.add_parser(name, help=help)
+    p.add_argument("--out", default="results", help="output folder (default: results)")
+    if cases is not None:
+        p.add_argument("--cases", type=int, default=cases[0], help=cases[1])
+    p.add_argument("--quick", action="store_true", help="a few cases, for a smoke test")
+    p.set_defaults(func=func)
+    return p
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``sclerp-qp`` with all its subcommands."""
     parser = _Parser(
@@ -736,43 +753,29 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="run a benchmark and write its table to results/")
     bench_sub = bench.add_subparsers(dest="bench", metavar="WHAT", required=True)
-    b_screw = bench_sub.add_parser("screw", help="ScLERP poses per second against mink")
-    b_screw.add_argument("--out", default="results", help="output folder (default: results)")
-    b_screw.add_argument("--quick", action="store_true", help="fewer repetitions")
-    b_screw.set_defaults(func=_bench_screw)
-    b_plan = bench_sub.add_parser("plan", help="pinv, qp and a stock mink loop on random cases")
-    b_plan.add_argument("--out", default="results", help="output folder (default: results)")
-    b_plan.add_argument("--cases", type=int, default=100, help="cases per arm and set")
-    b_plan.add_argument("--quick", action="store_true", help="a few cases, for a smoke test")
+    _bench_command(bench_sub, "screw", "ScLERP poses per second against mink", _bench_screw)
+    b_plan = _bench_command(
+        bench_sub, "plan", "pinv, qp and a stock mink loop on random cases", _bench_plan,
+        cases=(100, "cases per arm and set"),
+    )  # fmt: skip
     _add_batch_options(b_plan)
-    b_plan.set_defaults(func=_bench_plan)
-    b_batch = bench_sub.add_parser(
-        "batch", help="plans per second of plan_many on each backend with 1 and 2 workers"
-    )
-    b_batch.add_argument("--out", default="results", help="output folder (default: results)")
-    b_batch.add_argument("--cases", type=int, default=96, help="jobs per run (default: 96)")
-    b_batch.add_argument("--quick", action="store_true", help="a few jobs, for a smoke test")
-    b_batch.set_defaults(func=_bench_batch)
-    b_step = bench_sub.add_parser(
-        "step", help="microseconds per row QP: mink's solve_ik, RowQP and the FK floor"
-    )
-    b_step.add_argument("--out", default="results", help="output folder (default: results)")
-    b_step.add_argument("--quick", action="store_true", help="fewer rows and repetitions")
-    b_step.set_defaults(func=_bench_step)
-    b_obst = bench_sub.add_parser(
-        "obstacles", help="random local moves with a ball in the way: pinv, qp, qp avoiding"
-    )
-    b_obst.add_argument("--out", default="results", help="output folder (default: results)")
-    b_obst.add_argument("--cases", type=int, default=40, help="random cases per arm")
-    b_obst.add_argument("--quick", action="store_true", help="a few cases, for a smoke test")
-    b_obst.set_defaults(func=_bench_obstacles)
-    b_timing = bench_sub.add_parser(
-        "timing", help="toppra trajectories: duration against the bang-bang bound, time to solve"
-    )
-    b_timing.add_argument("--out", default="results", help="output folder (default: results)")
-    b_timing.add_argument("--cases", type=int, default=20, help="random local moves per arm")
-    b_timing.add_argument("--quick", action="store_true", help="a few cases, for a smoke test")
-    b_timing.set_defaults(func=_bench_timing)
+    _bench_command(
+        bench_sub, "batch", "plans per second of plan_many on each backend with 1 and 2 workers",
+        _bench_batch, cases=(96, "jobs per run (default: 96)"),
+    )  # fmt: skip
+    _bench_command(
+        bench_sub, "step", "microseconds per row QP: mink's solve_ik, RowQP and the FK floor",
+        _bench_step,
+    )  # fmt: skip
+    _bench_command(
+        bench_sub, "obstacles", "random local moves with a ball in the way: pinv, qp, qp avoiding",
+        _bench_obstacles, cases=(40, "random cases per arm"),
+    )  # fmt: skip
+    _bench_command(
+        bench_sub, "timing",
+        "toppra trajectories: duration against the bang-bang bound, time to solve",
+        _bench_timing, cases=(20, "random local moves per arm"),
+    )  # fmt: skip
     scenes = sub.add_parser("scenes", help="regenerate the MJCF files in scenes/ from code")
     scenes.add_argument(
         "--check", action="store_true", help="only compare; exit 1 if a committed file differs"
