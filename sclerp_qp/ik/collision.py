@@ -34,7 +34,6 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import InvalidInputError, UnknownChoiceError
 from ..robot.obstacles import SCENE, Obstacle, add_obstacles, check_obstacles
 from ..robot.robot import Robot
-from .qp import InequalityRows
 
 CLEARANCE_TOLERANCE = 1e-4
 """A row closer to an obstacle than ``clearance - CLEARANCE_TOLERANCE`` (m) collides."""
@@ -336,18 +335,3 @@ def blocked_message(path: PathClearance, clearance: float, reached: bool) -> str
             f"(clearance {clearance * 1e3:.1f} mm)"
         )
     return None
-
-
-def stack_rows(*sources: InequalityRows | None) -> InequalityRows | None:
-    """One :class:`~sclerp_qp.ik.qp.InequalityRows` stacking the rows of every non-None source."""
-    active = [s for s in sources if s is not None]
-    if len(active) <= 1:
-        return active[0] if active else None
-
-    def rows(q: NDArray) -> tuple[NDArray, NDArray] | None:
-        parts = [r for r in (s(q) for s in active) if r is not None]
-        if not parts:
-            return None
-        return np.vstack([G for G, _ in parts]), np.concatenate([h for _, h in parts])
-
-    return rows

@@ -19,7 +19,7 @@ from sclerp_qp.apps.obstacle_scene import (
     scene_file,
 )
 from sclerp_qp.errors import InvalidInputError, InvalidObstacleError, UnknownChoiceError
-from sclerp_qp.ik.collision import CLEARANCE_TOLERANCE, SAFETY_MARGIN, ObstacleAvoidance, stack_rows
+from sclerp_qp.ik.collision import CLEARANCE_TOLERANCE, SAFETY_MARGIN, ObstacleAvoidance
 from sclerp_qp.robot.obstacles import add_obstacles
 
 CLEARANCE = 0.01
@@ -208,18 +208,6 @@ def test_self_collision_skips_links_that_meet_at_a_joint(arm):
     assert ("e0_geom", "w0_geom") not in names  # upper arm and forearm meet at the elbow
     assert ("s0_geom", "w2_geom") in names
     assert avoid(np.zeros(arm.n)) is None  # stretched out: nothing within the margin
-
-
-def test_stack_rows_concatenates():
-    one = lambda q: (np.ones((1, 2)), np.array([1.0]))  # noqa: E731
-    none = lambda q: None  # noqa: E731
-    G, h = stack_rows(one, None, none, one)(np.zeros(2))
-    assert G.shape == (2, 2) and h.tolist() == [1.0, 1.0]
-    assert stack_rows(None, one) is one
-    assert stack_rows(none, none)(np.zeros(2)) is None
-
-
-# --- the obstacle scene --------------------------------------------------------------------------
 
 
 def test_scene_file_equals_the_generator():
