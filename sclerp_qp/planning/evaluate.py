@@ -12,12 +12,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..geometry.screw import ScrewMotion
-from ..geometry.so3 import rotation_angle
+from ..geometry.so3 import pairwise_rotation_angles, rotation_angle
 from ..robot.kinematic import Kinematic
 from .result import LimitViolation
 
 _SAMPLES = 257
-_REFINE = 24
+_REFINE = 9
+_GRID = 7
 _CHUNK = 256
 
 
@@ -71,8 +72,8 @@ def screw_deviation(poses: NDArray, T_start: NDArray, T_goal: NDArray) -> tuple[
     """Largest distance of ``poses`` from the screw path ``sclerp(T_start, T_goal, tau)``.
 
     For each pose the nearest point of the path (over tau in [0, 1]) is found separately for the
-    position (m) and the orientation (rad): dense samples, then a golden-section refinement in
-    the bracket around the best sample.
+    position (m) and the orientation (rad): dense samples, then nested grids in the bracket
+    around the best sample.
 
     Returns:
         ``(max position deviation, max orientation deviation)``.
@@ -88,16 +89,19 @@ def screw_deviation(poses: NDArray, T_start: NDArray, T_goal: NDArray) -> tuple[
     path = motion.at(taus)
     p, R = poses[:, :3, 3], poses[:, :3, :3]
 
-    def pos_dist(tau: NDArray) -> NDArray:
-        return np.linalg.norm(motion.at(tau)[:, :3, 3] - p, axis=1)
+    n = len(poses)
 
-    def rot_dist(tau: NDArray) -> NDArray:
-        Rt = motion.at(tau)[:, :3, :3]
-        return rotation_angle(np.swapaxes(Rt, 1, 2) @ R)
+    def dist(tau: NDArray) -> NDArray:
+        # One batch: the first n taus refine the position, the last n the orientation.
+        Tt = motion.at(tau)
+        d_p = np.linalg.norm(Tt[:, :n, :3, 3] - p, axis=-1)
+        d_r = rotation_angle(np.swapaxes(Tt[:, n:, :3, :3], -1, -2) @ R)
+        return np.concatenate([d_p, d_r], axis=1)
 
     d_pos = np.linalg.norm(path[None, :, :3, 3] - p[:, None], axis=2)
-    d_rot = rotation_angle(np.swapaxes(path[None, :, :3, :3], 2, 3) @ R[:, None])
-    return _refine(pos_dist, d_pos, taus), _refine(rot_dist, d_rot, taus)
+    d_rot = pairwise_rotation_angles(R, path[:, :3, :3])
+    nearest = _refine_each(dist, np.concatenate([d_pos, d_rot]), taus)
+    return float(nearest[:n].max(initial=0.0)), float(nearest[n:].max(initial=0.0))
 
 
 def combined_screw_deviation(
@@ -121,7 +125,7 @@ def combined_deviations(
 ) -> NDArray:
     """Each pose's combined distance (see :func:`combined_screw_deviation`) to the screw path, (N,).
 
-    Dense samples of ``tau``, then a golden-section refinement in the bracket around the best.
+    Dense samples of ``tau``, then nested grids in the bracket around the best.
     """
     motion = ScrewMotion.between(T_start, T_goal)
     taus = np.linspace(0.0, 1.0, _SAMPLES)
@@ -130,37 +134,36 @@ def combined_deviations(
 
     def dist(tau: NDArray) -> NDArray:
         Tt = motion.at(tau)
-        d_rot = rotation_angle(np.swapaxes(Tt[:, :3, :3], 1, 2) @ R)
-        return np.linalg.norm(Tt[:, :3, 3] - p, axis=1) + orientation_weight * d_rot
+        d_rot = rotation_angle(np.swapaxes(Tt[..., :3, :3], -1, -2) @ R)
+        return np.linalg.norm(Tt[..., :3, 3] - p, axis=-1) + orientation_weight * d_rot
 
     d_pos = np.linalg.norm(path[None, :, :3, 3] - p[:, None], axis=2)
-    d_rot = rotation_angle(np.swapaxes(path[None, :, :3, :3], 2, 3) @ R[:, None])
+    d_rot = pairwise_rotation_angles(R, path[:, :3, :3])
     return _refine_each(dist, d_pos + orientation_weight * d_rot, taus)
 
 
-def _refine(dist, sampled: NDArray, taus: NDArray) -> float:
-    """Golden-section search of ``dist`` around each row's best sample; the largest minimum."""
-    return float(_refine_each(dist, sampled, taus).max(initial=0.0))
-
-
 def _refine_each(dist, sampled: NDArray, taus: NDArray) -> NDArray:
-    """Golden-section search of ``dist`` around each row's best sample; each row's minimum."""
+    """Each row's minimum of ``dist`` near its best sample, by nested grids; (m,).
+
+    ``dist(tau)`` maps taus (P, m), column i belonging to row i, to distances (P, m). Each round
+    evaluates ``_GRID`` interior points of every row's bracket at once and keeps the two grid
+    cells around the best, shrinking the bracket ``(_GRID + 1) / 2`` times; the best value seen
+    (never above the best sample) is returned.
+    """
     k = np.argmin(sampled, axis=1)
+    best = sampled.min(axis=1)
     a = taus[np.maximum(k - 1, 0)]
     b = taus[np.minimum(k + 1, len(taus) - 1)]
-    g = (np.sqrt(5.0) - 1.0) / 2.0
-    x1, x2 = b - g * (b - a), a + g * (b - a)
-    f1, f2 = dist(x1), dist(x2)
+    fractions = np.arange(1, _GRID + 1)[:, None] / (_GRID + 1)
     for _ in range(_REFINE):
-        left = f1 < f2
-        b = np.where(left, x2, b)
-        a = np.where(left, a, x1)
-        x2n = np.where(left, x1, a + g * (b - a))
-        x1n = np.where(left, b - g * (b - a), x2)
-        x1, x2 = x1n, x2n
-        f = dist(np.where(left, x1, x2))
-        f1, f2 = np.where(left, f, f2), np.where(left, f1, f)
-    return np.minimum(np.minimum(f1, f2), sampled.min(axis=1))
+        h = (b - a) / (_GRID + 1)
+        x = a + fractions * (b - a)  # (_GRID, m)
+        f = dist(x)
+        j = np.argmin(f, axis=0)
+        best = np.minimum(best, f[j, np.arange(f.shape[1])])
+        centre = x[j, np.arange(f.shape[1])]
+        a, b = np.maximum(centre - h, a), np.minimum(centre + h, b)
+    return best
 
 
 def evaluate_path(robot: Kinematic, q: NDArray, T_start: NDArray, T_goal: NDArray) -> PathMetrics:

@@ -1,4 +1,4 @@
-"""Tests of geometry.so3: the batched rotation vector and the left Jacobian's inverse."""
+"""Tests of geometry.so3: batched rotation vectors, pairwise angles, the left Jacobian's inverse."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import numpy as np
 from sclerp_qp.geometry.so3 import (
     hat,
     left_jacobian_inverse,
+    pairwise_rotation_angles,
     rotation_angle,
     rotation_vector,
     rotation_vectors,
@@ -30,6 +31,19 @@ def test_rotation_vectors_equal_the_one_at_a_time_log_and_mink():
         if np.linalg.norm(phi) < np.pi - 1e-6:  # at pi, phi and -phi are the same rotation
             np.testing.assert_allclose(batched[k], phi, atol=1e-8)
     np.testing.assert_allclose(rotation_angle(R), np.linalg.norm(batched, axis=1), atol=1e-8)
+
+
+def test_pairwise_rotation_angles_equal_the_angle_of_each_product():
+    rng = np.random.default_rng(2)
+    A = np.array([mink.SO3.exp(phi).as_matrix() for phi in _rotations(rng, 30)])
+    B = np.array([mink.SO3.exp(phi).as_matrix() for phi in _rotations(rng, 20)])
+    B[0], B[1] = A[4], A[5] @ mink.SO3.exp(np.array([np.pi - 1e-9, 0.0, 0.0])).as_matrix()
+    got = pairwise_rotation_angles(A, B)
+    assert got.shape == (30, 20)
+    expected = rotation_angle(np.swapaxes(A[:, None], 2, 3) @ B[None])
+    np.testing.assert_allclose(got, expected, atol=1e-12)
+    assert got[4, 0] < 1e-12  # the same rotation, exactly, near 0 and near pi
+    assert abs(got[5, 1] - (np.pi - 1e-9)) < 1e-12
 
 
 def test_left_jacobian_inverse_inverts_the_left_jacobian():
