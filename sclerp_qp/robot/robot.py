@@ -112,16 +112,19 @@ class ModelSource(NamedTuple):
         """
         if self.path is not None and _reads(self.path) == self.text:
             try:
-                return mujoco.MjSpec.from_file(self.path)
+                spec = mujoco.MjSpec.from_file(self.path)
             except ValueError as exc:
                 raise InvalidRobotError(f"MuJoCo cannot parse {self.path!r}: {exc}") from exc
-        try:
-            return mujoco.MjSpec.from_string(self.text)
-        except ValueError as exc:
-            moved = "" if self.path is None else f" ({self.path!r} is not here as it was)"
-            raise InvalidRobotError(
-                f"MuJoCo cannot parse the pickled model text{moved}: {exc}"
-            ) from exc
+        else:
+            try:
+                spec = mujoco.MjSpec.from_string(self.text)
+            except ValueError as exc:
+                moved = "" if self.path is None else f" ({self.path!r} is not here as it was)"
+                raise InvalidRobotError(
+                    f"MuJoCo cannot parse the pickled model text{moved}: {exc}"
+                ) from exc
+        _add_urdf_velocity_limits(spec, self.text, "the pickled model text")
+        return spec
 
 
 class Robot:
@@ -397,6 +400,7 @@ class Robot:
                 spec = mujoco.MjSpec.from_string(text)
             except ValueError as exc:
                 raise InvalidRobotError(f"MuJoCo cannot parse the MJCF text: {exc}") from exc
+            _add_urdf_velocity_limits(spec, text, "the model text")
             return cls(spec, ee_site, joints, xml=text, source=ModelSource(text))
         path = Path(path_or_xml)
         if not path.is_file():
@@ -409,9 +413,9 @@ class Robot:
                 spec = mujoco.MjSpec.from_file(str(path))
         except ValueError as exc:
             raise InvalidRobotError(f"MuJoCo cannot parse {str(path)!r}: {exc}") from exc
-        if path.suffix.lower() == ".urdf":
-            _add_urdf_velocity_limits(spec, path)
         text = _reads(str(path))
+        if path.suffix.lower() == ".urdf" and text is not None:
+            _add_urdf_velocity_limits(spec, text, repr(str(path)))
         source = None if text is None else ModelSource(text, str(path.resolve()))
         return cls(spec, ee_site, joints, source=source)
 
@@ -732,16 +736,26 @@ def _numeric_limits(
     return limits
 
 
-def _add_urdf_velocity_limits(spec: mujoco.MjSpec, path: Path) -> None:
+def _add_urdf_velocity_limits(spec: mujoco.MjSpec, text: str, label: str) -> None:
     """Copy a URDF's ``<limit velocity=...>`` into ``velocity_limit/<joint>`` numerics.
 
     MuJoCo's URDF import drops joint speeds; a zero or missing speed (URDF's "unspecified") is
-    skipped, as is a joint that already has a numeric.
+    skipped, as is a joint that already has a numeric. Text whose root is not ``<robot>`` (MJCF)
+    is left alone.
+
+    Args:
+        spec: The spec MuJoCo parsed from ``text``.
+        text: The model text.
+        label: What the error messages call the model (its path, or "the URDF text").
     """
     try:
-        root = ET.parse(path).getroot()
+        root = ET.fromstring(text)
     except ET.ParseError as exc:
-        raise InvalidRobotError(f"{str(path)!r} is not valid XML: {exc}") from exc
+        if "<robot" not in text:  # MJCF that MuJoCo's parser takes and ElementTree does not
+            return
+        raise InvalidRobotError(f"{label} is not valid XML: {exc}") from exc
+    if root.tag != "robot":
+        return
     present = {n.name for n in spec.numerics}
     for joint in root.iter("joint"):
         limit, name = joint.find("limit"), joint.get("name")
@@ -751,7 +765,7 @@ def _add_urdf_velocity_limits(spec: mujoco.MjSpec, path: Path) -> None:
             speed = float(limit.get("velocity", "0"))
         except ValueError as exc:
             raise InvalidRobotError(
-                f"{str(path)!r}: joint {name!r} has a non-numeric velocity limit"
+                f"{label}: joint {name!r} has a non-numeric velocity limit"
             ) from exc
         if speed > 0.0 and math.isfinite(speed) and VELOCITY_LIMIT_PREFIX + name not in present:
             spec.add_numeric(name=VELOCITY_LIMIT_PREFIX + name, data=[speed])

@@ -3,6 +3,8 @@ Jacobian against finite differences, MJCF round trips, and every input error."""
 
 from __future__ import annotations
 
+import pickle
+
 import mujoco
 import numpy as np
 import pytest
@@ -342,9 +344,15 @@ def test_urdf_velocity_limits_are_read(tmp_path):
         robot.acceleration_limits,
         [DEFAULT_ACCELERATION_LIMITS["revolute"], DEFAULT_ACCELERATION_LIMITS["prismatic"]],
     )
-    # ... and kept when the robot is written out as MJCF.
+    # ... and kept when the robot is written out as MJCF,
     again = Robot.from_mjcf(robot.to_mjcf(), "tool")
     np.testing.assert_array_equal(again.velocity_limits, robot.velocity_limits)
+    # given as text, or pickled (a process pool's workers), with the file there or gone.
+    text = Robot.from_mjcf(_URDF_SPEEDS, "tool")
+    np.testing.assert_array_equal(text.velocity_limits, robot.velocity_limits)
+    np.testing.assert_array_equal(pickle.loads(pickle.dumps(robot)).velocity_limits, [2.5, 0.5])
+    urdf.unlink()
+    np.testing.assert_array_equal(pickle.loads(pickle.dumps(robot)).velocity_limits, [2.5, 0.5])
 
 
 def test_urdf_with_a_non_numeric_speed_is_refused(tmp_path):
