@@ -1,4 +1,5 @@
-"""SO(3) helpers: the hat map, the rotation vector (the log of SO(3)) and the rotation angle."""
+"""SO(3) helpers: the hat map, the cross product of stacked vectors, the rotation vector (the log
+of SO(3)) and the rotation angle."""
 
 from __future__ import annotations
 
@@ -11,6 +12,15 @@ from numpy.typing import NDArray
 def hat(w: NDArray) -> NDArray:
     """The skew-symmetric matrix ``[w]`` with ``[w] x = w x x``."""
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def cross(a: NDArray, b: NDArray) -> NDArray:
+    """``a × b`` along the last axis, for stacks of small vectors (``np.cross`` is slower)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
 
 
 def rotation_vector(R: NDArray) -> NDArray:

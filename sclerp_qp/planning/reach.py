@@ -2,13 +2,31 @@
 
 A repaired path that leaves the screw may do so because it must: some poses ``T(tau)`` of the
 screw are reached by no configuration inside the limits. :func:`screw_reach` samples the screw on
-a tau grid and runs a multi-start IK inside the limits on each pose, seeded by continuation from
-the previous tau, by the path's row nearest that pose and by three random configurations, then
-24 more random starts where those fail. The path's rows are configurations inside the limits
-too: a pose one of them reaches counts as reached, and none is called farther from reach than
-the nearest row. A pose that no start reaches within the tolerances is
-outside the reach found; its distance is that of the closest pose found, position + 0.1 m/rad
-orientation. The estimate is one-sided: "unreachable" means not found.
+a tau grid (:data:`GRID` poses) and runs a multi-start IK inside the limits on each pose. The
+path's rows are configurations inside the limits too: a pose one of them reaches counts as
+reached, and none is called farther from reach than the nearest row.
+
+The other poses are solved together by the batched IK (:func:`~sclerp_qp.ik.batch_ik.batch_ik`
+on the chain's product of exponentials), in rounds over every pose still missed:
+
+1. from the :data:`NEAR_ROWS` rows of the path nearest the pose and :data:`FIRST_DRAWS` random
+   configurations inside the limits;
+2. by continuation from both neighbouring taus (their solution, or their closest attempt), from
+   the pose's own closest attempt and :data:`MORE_DRAWS` more random configurations; then again
+   from the neighbours for as long as that reaches new poses;
+3. the closest attempts of the poses still missed, and their neighbours', polished with
+   :data:`POLISH_ITERATIONS` iterations and no stall test.
+
+Every reported error is MuJoCo's (the batched IK rechecks its results by ``robot.kinematics``).
+A robot without a product-of-exponentials description
+(:func:`~sclerp_qp.robot.poe.poe_chain` gives None) takes the sequential search instead: the row
+QP IK (:func:`~sclerp_qp.ik.multistart.pose_ik`) tau after tau, seeded by continuation from the
+previous tau, by the nearest row and by three random configurations, then 24 more random starts
+where those fail.
+
+A pose that no start reaches within the tolerances is outside the reach found; its distance is
+that of the closest pose found, position + 0.1 m/rad orientation. The estimate is one-sided:
+"unreachable" means not found.
 """
 
 from __future__ import annotations
@@ -20,11 +38,26 @@ from numpy.typing import NDArray
 
 from ..geometry.screw import ScrewMotion
 from ..geometry.so3 import rotation_angle
+from ..ik.batch_ik import batch_ik
 from ..ik.multistart import IkSolution, solve_from
 from ..robot.kinematic import Kinematic
+from ..robot.poe import PoeChain, poe_chain
 
 GRID = 21
 """Poses of the screw sampled, tau = 0, 0.05, ..., 1."""
+
+NEAR_ROWS = 4
+"""Rows of the path nearest a pose that start the first round of the batched search."""
+
+FIRST_DRAWS = 3
+"""Random starts of a pose in the first round of the batched search."""
+
+MORE_DRAWS = 32
+"""Random starts of a pose still missed in the second round (the sequential search draws
+3 + 24 in all)."""
+
+POLISH_ITERATIONS, POLISH_PATIENCE = 100, 20
+"""Iteration budget and patience of the final polish of the poses still missed."""
 
 
 class ForcedDeviation(NamedTuple):
@@ -54,6 +87,20 @@ class ForcedDeviation(NamedTuple):
         )
 
 
+class TauReach(NamedTuple):
+    """What the search found at one sampled pose of the screw.
+
+    Attributes:
+        tau: The screw parameter.
+        reached: True if a configuration inside the limits reaches ``T(tau)``.
+        closest: That configuration, or the closest attempt.
+    """
+
+    tau: float
+    reached: bool
+    closest: IkSolution
+
+
 def screw_reach(
     robot: Kinematic,
     motion: ScrewMotion,
@@ -72,18 +119,73 @@ def screw_reach(
         rng: Random starts.
         position_tolerance: A pose is reached within this (m).
         orientation_tolerance: And this (rad).
-        solver: The QP backend.
+        solver: The QP backend (of the sequential search).
     """
-    taus = np.linspace(0.0, 1.0, GRID)
+    found = reach_by_tau(
+        robot, motion, rows, rng, position_tolerance, orientation_tolerance, solver
+    )
+    missed = [f for f in found if not f.reached]
+    if not missed:
+        return None
+    worst = max((m.closest for m in missed), key=lambda a: a.error)
+    return ForcedDeviation(
+        (missed[0].tau, missed[-1].tau), worst.error, worst.position_error, worst.orientation_error
+    )
+
+
+def reach_by_tau(
+    robot: Kinematic,
+    motion: ScrewMotion,
+    rows: NDArray,
+    rng: np.random.Generator,
+    position_tolerance: float,
+    orientation_tolerance: float,
+    solver: str = "daqp",
+    batched: bool | None = None,
+) -> list[TauReach]:
+    """Per sampled tau, whether ``T(tau)`` was reached inside the limits and the closest attempt.
+
+    Args:
+        robot: The robot.
+        motion: The screw.
+        rows: The planned rows (N, n).
+        rng: Random starts.
+        position_tolerance: A pose is reached within this (m).
+        orientation_tolerance: And this (rad).
+        solver: The QP backend of the sequential search.
+        batched: True forces the batched search (the robot must have a PoE chain), False the
+            sequential one; None takes the batched one when the chain exists.
+    """
+    chain = poe_chain(robot) if batched is not False else None
+    if batched and chain is None:
+        raise ValueError("the robot has no product-of-exponentials chain for the batched search")
     tol = (position_tolerance, orientation_tolerance)
+    rows = np.asarray(rows, dtype=float)
+    taus = np.linspace(0.0, 1.0, GRID)
+    if chain is None:
+        return _sequential(robot, motion, taus, rows, rng, tol, solver)
+    return _batched(robot, chain, motion, taus, rows, rng, tol)
+
+
+def _sequential(
+    robot: Kinematic,
+    motion: ScrewMotion,
+    taus: NDArray,
+    rows: NDArray,
+    rng: np.random.Generator,
+    tol: tuple[float, float],
+    solver: str,
+) -> list[TauReach]:
+    """The row-QP IK tau after tau (see the module docstring)."""
     poses = np.array([robot.kinematics(q)[0] for q in rows])
     previous = rows[0]
-    missed: list[tuple[float, IkSolution]] = []
+    found: list[TauReach] = []
     for tau in taus:
         T_tau = motion.at(tau)
-        witness = _nearest_row(poses, rows, T_tau)  # the path's rows are in-limit witnesses
+        witness = _nearest_rows(poses, rows, T_tau, 1)[0]  # the path's rows are in-limit witnesses
         if witness.reaches(*tol):
             previous = witness.q
+            found.append(TauReach(float(tau), True, witness))
             continue
         starts = [previous, witness.q, *(rng.uniform(robot.lower, robot.upper) for _ in range(3))]
         solutions: list[IkSolution] = []
@@ -95,20 +197,92 @@ def screw_reach(
         closest = min(attempts, key=lambda a: a.error)
         if solutions:
             previous = solutions[0].q
+            found.append(TauReach(float(tau), True, solutions[0]))
         else:
-            missed.append((float(tau), closest))
             previous = closest.q
-    if not missed:
-        return None
-    worst = max((m[1] for m in missed), key=lambda a: a.error)
-    return ForcedDeviation(
-        (missed[0][0], missed[-1][0]), worst.error, worst.position_error, worst.orientation_error
-    )
+            found.append(TauReach(float(tau), False, closest))
+    return found
 
 
-def _nearest_row(poses: NDArray, rows: NDArray, T: NDArray) -> IkSolution:
-    """The row whose pose is nearest ``T`` (position + 0.1 m/rad orientation), as an attempt."""
+def _batched(
+    robot: Kinematic,
+    chain: PoeChain,
+    motion: ScrewMotion,
+    taus: NDArray,
+    rows: NDArray,
+    rng: np.random.Generator,
+    tol: tuple[float, float],
+) -> list[TauReach]:
+    """The batched IK over every pose still missed, in rounds (see the module docstring)."""
+    poses = chain.fk(rows)
+    targets = motion.at(taus)
+    best: list[IkSolution] = []
+    reached = np.zeros(len(taus), dtype=bool)
+    near: list[list[IkSolution]] = []
+    for k, T_tau in enumerate(targets):
+        near.append(_nearest_rows(poses, rows, T_tau, NEAR_ROWS))
+        best.append(_exact(robot, near[k][0], T_tau))  # ranked by the PoE, judged by MuJoCo
+        reached[k] = best[k].reaches(*tol)
+    # pose_ik stops at a tenth of the tolerances (so that a reached pose is reached with margin)
+    stop = (0.1 * tol[0], 0.1 * tol[1])
+
+    def solve(jobs: list[tuple[int, NDArray]], **ik: object) -> set[int]:
+        """Run the IK on (tau index, start) jobs, one solution per tau enough; keep each tau's
+        best attempt; return the taus newly reached."""
+        if not jobs:
+            return set()
+        index = np.array([k for k, _ in jobs])
+        starts = np.array([q for _, q in jobs])
+        result = batch_ik(robot, chain, targets[index], starts, *stop, groups=index, **ik)
+        hits = result.reaches(*tol)
+        new: set[int] = set()
+        for j, k in enumerate(index):
+            if reached[k]:
+                continue
+            attempt = IkSolution(
+                result.q[j], float(result.position_error[j]), float(result.orientation_error[j])
+            )
+            if hits[j]:
+                best[k], reached[k] = attempt, True
+                new.add(int(k))
+            elif attempt.error < best[k].error:
+                best[k] = attempt
+        return new
+
+    def draws(count: int) -> list[NDArray]:
+        return list(rng.uniform(robot.lower, robot.upper, (count, len(robot.lower))))
+
+    def missed() -> list[int]:
+        return [k for k in range(len(taus)) if not reached[k]]
+
+    solve([(k, q) for k in missed() for q in [*(s.q for s in near[k]), *draws(FIRST_DRAWS)]])
+    jobs = [(k, q) for k in missed() for q in [*_neighbours(best, k), *draws(MORE_DRAWS)]]
+    new = solve(jobs)
+    while new:  # continuation from the poses just reached into their missed neighbours
+        beside = sorted({j for k in new for j in (k - 1, k + 1) if 0 <= j < len(taus)})
+        new = solve([(j, q) for j in beside if not reached[j] for q in _neighbours(best, j)])
+    jobs = [(k, q) for k in missed() for q in [best[k].q, *_neighbours(best, k)]]
+    solve(jobs, max_iterations=POLISH_ITERATIONS, patience=POLISH_PATIENCE, closest=True)
+    return [TauReach(float(t), bool(reached[k]), best[k]) for k, t in enumerate(taus)]
+
+
+def _neighbours(best: list[IkSolution], k: int) -> list[NDArray]:
+    """The best configurations of the taus beside ``k``."""
+    return [best[j].q for j in (k - 1, k + 1) if 0 <= j < len(best)]
+
+
+def _exact(robot: Kinematic, attempt: IkSolution, T: NDArray) -> IkSolution:
+    """``attempt`` with its errors recomputed by the robot's own kinematics."""
+    T_q = robot.kinematics(attempt.q)[0]
+    position = float(np.linalg.norm(T_q[:3, 3] - T[:3, 3]))
+    orientation = float(rotation_angle(T_q[:3, :3].T @ T[:3, :3]))
+    return IkSolution(attempt.q, position, orientation)
+
+
+def _nearest_rows(poses: NDArray, rows: NDArray, T: NDArray, count: int) -> list[IkSolution]:
+    """The ``count`` rows whose poses are nearest ``T`` (position + 0.1 m/rad orientation),
+    nearest first, as attempts."""
     position = np.linalg.norm(poses[:, :3, 3] - T[:3, 3], axis=1)
     orientation = rotation_angle(np.swapaxes(poses[:, :3, :3], 1, 2) @ T[:3, :3])
-    k = int(np.argmin(position + 0.1 * orientation))
-    return IkSolution(rows[k].copy(), float(position[k]), float(orientation[k]))
+    order = np.argsort(position + 0.1 * orientation, kind="stable")[:count]
+    return [IkSolution(rows[k].copy(), float(position[k]), float(orientation[k])) for k in order]
