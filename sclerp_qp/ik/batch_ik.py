@@ -51,7 +51,7 @@ ORIENTATION_WEIGHT = 0.5
 DAMPING = 1e-5
 """``λ``, pose_ik's damping weight."""
 
-_ACTIVE_SET_PASSES = 4
+_ACTIVE_SET_PASSES = 2
 
 
 class BatchIkResult(NamedTuple):
@@ -117,7 +117,9 @@ def batch_ik(
     Q = np.clip(np.array(starts, dtype=float), lower, upper)
     B = Q.shape[0]
     T_goals = np.asarray(T_goals, dtype=float)
-    label = np.arange(B) if groups is None else np.asarray(groups)
+    p_goal, R_goal = T_goals[:, :3, 3], T_goals[:, :3, :3]
+    label = np.arange(B) if groups is None else np.asarray(groups, dtype=np.intp)
+    solved = np.zeros(int(label.max()) + 1 if B else 0, dtype=bool)  # per group
     best_q = Q.copy()
     best = np.full(B, np.inf)
     stalled = np.zeros(B, dtype=int)
@@ -126,46 +128,45 @@ def batch_ik(
     for _ in range(max_iterations):
         q = Q[active]
         T, J_s = chain.kinematics(q)
-        G = T_goals[active]
-        dp = G[:, :3, 3] - T[:, :3, 3]
-        dw = rotation_vectors(G[:, :3, :3] @ np.swapaxes(T[:, :3, :3], 1, 2))
-        ep, ew = np.linalg.norm(dp, axis=1), np.linalg.norm(dw, axis=1)
+        p = T[:, :3, 3]
+        dp = p_goal[active] - p
+        dw = rotation_vectors(R_goal[active] @ T[:, :3, :3].mT)
+        ep = np.sqrt(np.einsum("ki,ki->k", dp, dp))
+        ew = np.sqrt(np.einsum("ki,ki->k", dw, dw))
         error = ep + 0.1 * ew
         seen = best[active]
-        stalled[active] = np.where(error < 0.99 * seen, 0, stalled[active] + 1)
+        stall = np.where(error < 0.99 * seen, 0, stalled[active] + 1)
+        stalled[active] = stall
         better = error < seen
-        best[active[better]] = error[better]
-        best_q[active[better]] = q[better]
+        if better.any():
+            best[active[better]] = error[better]
+            best_q[active[better]] = q[better]
         hit = (ep <= position_tolerance) & (ew <= orientation_tolerance)
-        keep = ~hit & (stalled[active] < patience)
-        if hit.any() and groups is not None:
-            keep &= ~np.isin(label[active], label[active[hit]])
-        if not keep.all():
-            active, q, T, J_s, dp, dw, ep, ew = (
-                x[keep] for x in (active, q, T, J_s, dp, dw, ep, ew)
-            )
-        if active.size == 0:
+        keep = ~hit & (stall < patience)
+        if groups is not None and hit.any():
+            solved[label[active[hit]]] = True
+            keep &= ~solved[label[active]]
+        if not keep.any():
             break
-        e = np.concatenate(
-            [
-                dp * np.minimum(1.0, MAX_TRANSLATION / np.maximum(ep, 1e-12))[:, None],
-                dw * np.minimum(1.0, MAX_ROTATION / np.maximum(ew, 1e-12))[:, None],
-            ],
-            axis=1,
+        # The step of every problem still running (those just finished are dropped below).
+        scale = np.minimum(
+            1.0,
+            np.array([MAX_TRANSLATION, MAX_ROTATION])
+            / np.maximum(np.stack([ep, ew], axis=1), 1e-12),
         )
+        e = np.concatenate([dp * scale[:, :1], dw * scale[:, 1:]], axis=1)
         if closest:  # IRLS on |dp| + 0.1 |ω|: position weight 1, orientation 0.1 |dp| / |ω|
-            ratio = np.clip(0.1 * ep / np.maximum(ew, 1e-12), 1e-4, 1e4)
             W2 = np.ones((len(active), 6))
-            W2[:, 3:] = ratio[:, None]
+            W2[:, 3:] = np.clip(0.1 * ep / np.maximum(ew, 1e-12), 1e-4, 1e4)[:, None]
         else:
-            W2 = np.broadcast_to(w2, (len(active), 6))
-        J = J_s.copy()
-        J[:, :3] -= cross(T[:, None, :3, 3], np.swapaxes(J_s[:, 3:], 1, 2)).swapaxes(1, 2)
+            W2 = w2
+        J = J_s
+        J[:, :3] -= cross(p[:, None, :], J_s[:, 3:].mT).mT  # the point Jacobian
         lb = np.maximum(lower - q, -MAX_JOINT_STEP)
         ub = np.minimum(upper - q, MAX_JOINT_STEP)
         dq = _box_step(J, e, W2, lb, ub)
         Q[active] = np.clip(q + dq, lower, upper)
-        active = active[np.abs(dq).max(axis=1) >= 1e-12]
+        active = active[keep & (np.abs(dq).max(axis=1) >= 1e-12)]
         if active.size == 0:
             break
     return _recheck(robot, T_goals, best_q)
@@ -173,9 +174,10 @@ def batch_ik(
 
 def _box_step(J: NDArray, e: NDArray, W2: NDArray, lb: NDArray, ub: NDArray) -> NDArray:
     """``argmin |W(J dq - e)|² + λ|dq|²`` in the box ``[lb, ub]`` (``W2 = W²`` per row, (K, 6)),
-    by a few active-set passes over the problems whose step leaves the box."""
+    by a few active-set passes over the problems whose step leaves the box. ``W2`` may also be
+    one (6,) row for all."""
     n = lb.shape[1]
-    JW = J * W2[:, :, None]
+    JW = J * W2[..., :, None]
     H = np.swapaxes(J, 1, 2) @ JW + DAMPING * np.eye(n)
     g = np.einsum("kri,kr->ki", JW, e)
     dq = np.linalg.solve(H, g[..., None])[..., 0]

@@ -7,15 +7,17 @@ path's rows are configurations inside the limits too: a pose one of them reaches
 reached, and none is called farther from reach than the nearest row.
 
 The other poses are solved together by the batched IK (:func:`~sclerp_qp.ik.batch_ik.batch_ik`
-on the chain's product of exponentials), in rounds over every pose still missed:
+on the chain's product of exponentials), in rounds over every pose still missed, each round
+stopping a pose's starts at its first solution:
 
-1. from the :data:`NEAR_ROWS` rows of the path nearest the pose and :data:`FIRST_DRAWS` random
-   configurations inside the limits;
-2. by continuation from both neighbouring taus (their solution, or their closest attempt), from
-   the pose's own closest attempt and :data:`MORE_DRAWS` more random configurations; then again
-   from the neighbours for as long as that reaches new poses;
-3. the closest attempts of the poses still missed, and their neighbours', polished with
-   :data:`POLISH_ITERATIONS` iterations and no stall test.
+1. from the row of the path nearest the pose (:data:`FIRST_ITERATIONS` iterations);
+2. from the next :data:`NEAR_ROWS` - 1 nearest rows, the neighbouring taus' best configurations
+   (their solutions: continuation from both sides), the pose's closest attempt and
+   :data:`DRAWS` random configurations inside the limits (:data:`DRAW_ITERATIONS` iterations);
+3. from the :data:`POLISHED` closest distinct attempts of each pose still missed and its
+   neighbours' best again, minimising the distance itself (``closest=True``: reweighted least
+   squares on position + 0.1 m/rad orientation), which also finishes starts cut short by the
+   iteration budgets of rounds 1 and 2.
 
 Every reported error is MuJoCo's (the batched IK rechecks its results by ``robot.kinematics``).
 A robot without a product-of-exponentials description
@@ -47,17 +49,24 @@ GRID = 21
 """Poses of the screw sampled, tau = 0, 0.05, ..., 1."""
 
 NEAR_ROWS = 4
-"""Rows of the path nearest a pose that start the first round of the batched search."""
+"""Rows of the path nearest a pose that start the batched search (the nearest in round 1, the
+others in round 2)."""
 
-FIRST_DRAWS = 3
-"""Random starts of a pose in the first round of the batched search."""
+FIRST_ITERATIONS = 30
+"""Iteration budget of round 1 (from the nearest row only)."""
 
-MORE_DRAWS = 32
-"""Random starts of a pose still missed in the second round (the sequential search draws
-3 + 24 in all)."""
+DRAWS = 27
+"""Random starts of a pose still missed in round 2 (as many as the sequential search draws,
+3 + 24)."""
 
-POLISH_ITERATIONS, POLISH_PATIENCE = 100, 20
-"""Iteration budget and patience of the final polish of the poses still missed."""
+DRAW_ITERATIONS = 60
+"""Iteration budget of round 2."""
+
+POLISHED = 3
+"""Closest distinct attempts of a pose still missed that round 3 polishes."""
+
+POLISH_ITERATIONS, POLISH_PATIENCE = 100, 10
+"""Iteration budget and patience of round 3."""
 
 
 class ForcedDeviation(NamedTuple):
@@ -223,12 +232,13 @@ def _batched(
         near.append(_nearest_rows(poses, rows, T_tau, NEAR_ROWS))
         best.append(_exact(robot, near[k][0], T_tau))  # ranked by the PoE, judged by MuJoCo
         reached[k] = best[k].reaches(*tol)
+    attempts: list[list[IkSolution]] = [[b] for b in best]  # of the poses not reached
     # pose_ik stops at a tenth of the tolerances (so that a reached pose is reached with margin)
     stop = (0.1 * tol[0], 0.1 * tol[1])
 
     def solve(jobs: list[tuple[int, NDArray]], **ik: object) -> set[int]:
         """Run the IK on (tau index, start) jobs, one solution per tau enough; keep each tau's
-        best attempt; return the taus newly reached."""
+        attempts; return the taus newly reached."""
         if not jobs:
             return set()
         index = np.array([k for k, _ in jobs])
@@ -245,7 +255,9 @@ def _batched(
             if hits[j]:
                 best[k], reached[k] = attempt, True
                 new.add(int(k))
-            elif attempt.error < best[k].error:
+                continue
+            attempts[k].append(attempt)
+            if attempt.error < best[k].error:
                 best[k] = attempt
         return new
 
@@ -255,15 +267,37 @@ def _batched(
     def missed() -> list[int]:
         return [k for k in range(len(taus)) if not reached[k]]
 
-    solve([(k, q) for k in missed() for q in [*(s.q for s in near[k]), *draws(FIRST_DRAWS)]])
-    jobs = [(k, q) for k in missed() for q in [*_neighbours(best, k), *draws(MORE_DRAWS)]]
-    new = solve(jobs)
-    while new:  # continuation from the poses just reached into their missed neighbours
-        beside = sorted({j for k in new for j in (k - 1, k + 1) if 0 <= j < len(taus)})
-        new = solve([(j, q) for j in beside if not reached[j] for q in _neighbours(best, j)])
-    jobs = [(k, q) for k in missed() for q in [best[k].q, *_neighbours(best, k)]]
+    # 1. the nearest row (reaches most poses a path passes close to)
+    solve([(k, near[k][0].q) for k in missed()], max_iterations=FIRST_ITERATIONS)
+    # 2. every other start at once: the other near rows, the neighbours' solutions (or closest
+    # attempts: continuation from both sides), the pose's closest attempt and random draws
+    jobs = [
+        (k, q)
+        for k in missed()
+        for q in [
+            *(s.q for s in near[k][1:]),
+            *_neighbours(best, k),
+            best[k].q,
+            *draws(DRAWS),
+        ]
+    ]
+    solve(jobs, max_iterations=DRAW_ITERATIONS)
+    # 2. continuation from the neighbours' solutions (or closest attempts) and the closest
+    # attempts, polished on the distance itself
+    jobs = [(k, q) for k in missed() for q in [*_neighbours(best, k), *_closest(attempts[k])]]
     solve(jobs, max_iterations=POLISH_ITERATIONS, patience=POLISH_PATIENCE, closest=True)
     return [TauReach(float(t), bool(reached[k]), best[k]) for k, t in enumerate(taus)]
+
+
+def _closest(attempts: list[IkSolution]) -> list[NDArray]:
+    """The configurations of the :data:`POLISHED` closest distinct attempts."""
+    out: list[NDArray] = []
+    for a in sorted(attempts, key=lambda a: a.error):
+        if all(np.abs(a.q - q).max() > 1e-3 for q in out):
+            out.append(a.q)
+            if len(out) == POLISHED:
+                break
+    return out
 
 
 def _neighbours(best: list[IkSolution], k: int) -> list[NDArray]:

@@ -96,10 +96,10 @@ class PoeChain:
                 basis[k, 0, :9] = np.eye(3).ravel()
                 basis[k, 3, 9:] = self.screws[i, :3]
                 axes[k] = self.screws[i, :3]
-        object.__setattr__(self, "_basis", basis)
+        object.__setattr__(self, "_basis_t", np.ascontiguousarray(basis.transpose(0, 2, 1)))
         object.__setattr__(self, "_axes", axes)
         object.__setattr__(self, "_points", self.points[self.order])
-        object.__setattr__(self, "_rev", self.revolute[self.order][None, :, None])
+        object.__setattr__(self, "_rev", self.revolute[self.order][:, None, None])
 
     def kinematics(self, Q: NDArray) -> tuple[NDArray, NDArray]:
         """``(T_world_ee, J_s)`` of every configuration in ``Q``, vectorised.
@@ -112,38 +112,34 @@ class PoeChain:
             Jacobians (rows ``[v; ω]``, columns in the Robot's joint order).
         """
         Q = np.asarray(Q, dtype=float)
-        B = Q.shape[0]
-        # Batch-last layout (3, 3, B) throughout: numpy's inner loops then run over the batch.
-        R = np.zeros((3, 3, B))  # R, t: e^[S_1]θ_1 ... e^[S_(k-1)]θ_(k-1), chain order
-        R[0, 0] = R[1, 1] = R[2, 2] = 1.0
-        t = np.zeros((3, B))
-        Jt = np.empty((6, self.n, B))
-        for k, i in enumerate(self.order):
-            theta = Q[:, i]
-            basis = self._basis[k]  # e^[S_i]θ = [R_i | t_i] = [1, sin θ, cos θ, θ] @ basis
-            if self.revolute[i]:
-                s, c = np.sin(theta), np.cos(theta)
-                w, p = self._axes[k], self._points[k]
-                axis = (R * w[None, :, None]).sum(1)  # ω_i carried by the joints before it
-                point = (R * p[None, :, None]).sum(1) + t  # and a point on it
-                Jt[:3, i] = cross(point.T, axis.T).T  # -ω' × p'
-                Jt[3:, i] = axis
-                Ri = (basis[0, :9, None] + basis[1, :9, None] * s + basis[2, :9, None] * c).reshape(
-                    3, 3, B
-                )
-                ti = basis[0, 9:, None] + basis[1, 9:, None] * s + basis[2, 9:, None] * c
-                t = (R * ti[None]).sum(1) + t
-                R = (R[:, :, None] * Ri[None]).sum(1)
-            else:
-                axis = (R * self._axes[k][None, :, None]).sum(1)
-                Jt[:3, i] = axis
-                Jt[3:, i] = 0.0
-                t = t + axis * theta  # e^[S_i]θ: x -> x + θ v
+        B, n = Q.shape[0], self.n
+        # Batch-last layout (..., B) throughout, so that numpy's inner loops run over the batch,
+        # and joints in chain order. Every joint's e^[S_i]θ_i at once:
+        # [R_i | t_i] = basis_i^T [1, sin θ, cos θ, θ].
+        theta = Q[:, self.order].T  # (n, B)
+        coef = np.stack([np.ones_like(theta), np.sin(theta), np.cos(theta), theta], axis=1)
+        local = self._basis_t @ coef  # (n, 12, B)
+        R_i, t_i = local[:, :9].reshape(n, 3, 3, B), local[:, 9:]
+        # Prefix products P_k = e^[S_1]θ_1 ... e^[S_k]θ_k, P_0 = I.
+        R = np.empty((n + 1, 3, 3, B))
+        t = np.empty((n + 1, 3, B))
+        R[0] = np.eye(3)[:, :, None]
+        t[0] = 0.0
+        for k in range(n):
+            t[k + 1] = np.einsum("ijb,jb->ib", R[k], t_i[k]) + t[k]
+            R[k + 1] = np.einsum("ikb,kjb->ijb", R[k], R_i[k])
+        # J_s,i = Ad_(P_(i-1)) S_i: revolute [-ω' × p'; ω'], prismatic [ω'; 0], with ω', p' the
+        # axis and a point on it carried by the joints before i.
+        axis = np.einsum("nijb,nj->nib", R[:n], self._axes)  # (n, 3, B)
+        point = np.einsum("nijb,nj->nib", R[:n], self._points) + t[:n]
+        J = np.empty((B, 6, n))
+        J[:, :3, self.order] = np.where(self._rev, cross(point.mT, axis.mT), axis.mT).mT.T
+        J[:, 3:, self.order] = np.where(self._rev, axis.mT, 0.0).mT.T
         T = np.zeros((B, 4, 4))
-        T[:, :3, :3] = np.moveaxis((R[:, :, None] * self.home[None, :3, :3, None]).sum(1), -1, 0)
-        T[:, :3, 3] = ((R * self.home[None, :3, 3, None]).sum(1) + t).T
+        T[:, :3, :3] = np.einsum("ikb,kj->bij", R[n], self.home[:3, :3])
+        T[:, :3, 3] = np.einsum("ijb,j->bi", R[n], self.home[:3, 3]) + t[n].T
         T[:, 3, 3] = 1.0
-        return T, np.ascontiguousarray(np.moveaxis(Jt, -1, 0))
+        return T, J
 
     def fk(self, Q: NDArray) -> NDArray:
         """The end-effector poses (B, 4, 4) of ``Q`` (B, n)."""
