@@ -7,6 +7,8 @@
   directly, other qpsolvers backends).
 - :mod:`~sclerp_qp.ik.qp`: the former world-frame row QP ``qp_step``.
 - :mod:`~sclerp_qp.ik.multistart`: goal configurations inside the limits.
+- :mod:`~sclerp_qp.ik.batch_ik`: many IK problems at once inside the limits (damped least
+  squares on the product of exponentials), for the screw's reach.
 - :mod:`~sclerp_qp.ik.collision`: obstacle and self-collision rows;
   :mod:`~sclerp_qp.ik.collision_limit` the same rows as a ``mink.Limit``.
 """

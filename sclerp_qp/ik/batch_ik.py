@@ -51,7 +51,7 @@ ORIENTATION_WEIGHT = 0.5
 DAMPING = 1e-5
 """``λ``, pose_ik's damping weight."""
 
-_ACTIVE_SET_PASSES = 2
+_ACTIVE_SET_PASSES = 3
 
 
 class BatchIkResult(NamedTuple):
@@ -89,7 +89,7 @@ def batch_ik(
     max_iterations: int = 100,
     patience: int = 10,
     groups: NDArray | None = None,
-    closest: bool = False,
+    closest: bool | NDArray = False,
 ) -> BatchIkResult:
     """Solve ``T_world_ee(q_b) = T_goals[b]`` from ``starts[b]`` inside the limits, for every b.
 
@@ -106,9 +106,10 @@ def batch_ik(
             others of its group stop too (multi-start: one solution per goal is enough). None:
             every problem runs on its own.
         closest: Minimise the reported distance ``|dp| + 0.1 |ω|`` rather than the least-squares
-            error: ``W`` is reweighted every iteration to ``diag(1/|dp|, 0.1/|ω|)`` (iteratively
-            reweighted least squares, whose fixed points are the distance's stationary points
-            in the box). For goals outside the reach, to find the closest pose.
+            error (one bool, or one per problem): ``W`` is reweighted every iteration to
+            ``diag(1/|dp|, 0.1/|ω|)`` (iteratively reweighted least squares, whose fixed points
+            are the distance's stationary points in the box). For goals outside the reach, to
+            find the closest pose.
 
     Returns:
         The best iterate of each problem, with errors recomputed by ``robot.kinematics``.
@@ -125,6 +126,7 @@ def batch_ik(
     stalled = np.zeros(B, dtype=int)
     active = np.arange(B)
     w2 = np.array([1.0, 1.0, 1.0] + [ORIENTATION_WEIGHT**2] * 3)
+    irls = np.broadcast_to(np.asarray(closest, dtype=bool), (B,)) if np.any(closest) else None
     for _ in range(max_iterations):
         q = Q[active]
         T, J_s = chain.kinematics(q)
@@ -155,9 +157,10 @@ def batch_ik(
             / np.maximum(np.stack([ep, ew], axis=1), 1e-12),
         )
         e = np.concatenate([dp * scale[:, :1], dw * scale[:, 1:]], axis=1)
-        if closest:  # IRLS on |dp| + 0.1 |ω|: position weight 1, orientation 0.1 |dp| / |ω|
-            W2 = np.ones((len(active), 6))
-            W2[:, 3:] = np.clip(0.1 * ep / np.maximum(ew, 1e-12), 1e-4, 1e4)[:, None]
+        if irls is not None:  # IRLS on |dp| + 0.1 |ω|: position 1, orientation 0.1 |dp| / |ω|
+            W2 = np.broadcast_to(w2, (len(active), 6)).copy()
+            ratio = np.clip(0.1 * ep / np.maximum(ew, 1e-12), 1e-4, 1e4)
+            W2[:, 3:] = np.where(irls[active], ratio, W2[:, 3])[:, None]
         else:
             W2 = w2
         J = J_s

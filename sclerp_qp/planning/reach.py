@@ -15,9 +15,11 @@ stopping a pose's starts at its first solution:
    (their solutions: continuation from both sides), the pose's closest attempt and
    :data:`DRAWS` random configurations inside the limits (:data:`DRAW_ITERATIONS` iterations);
 3. from the :data:`POLISHED` closest distinct attempts of each pose still missed and its
-   neighbours' best again, minimising the distance itself (``closest=True``: reweighted least
-   squares on position + 0.1 m/rad orientation), which also finishes starts cut short by the
-   iteration budgets of rounds 1 and 2.
+   neighbours' best again, each start both by least squares and minimising the distance itself
+   (``closest=True``: reweighted least squares on position + 0.1 m/rad orientation), which also
+   finishes starts cut short by the iteration budgets of rounds 1 and 2; repeated (at most
+   :data:`POLISH_ROUNDS` times) on the missed poses beside one that came closer, so that the
+   closest poses continue along the screw as in the sequential search.
 
 Every reported error is MuJoCo's (the batched IK rechecks its results by ``robot.kinematics``).
 A robot without a product-of-exponentials description
@@ -67,6 +69,11 @@ POLISHED = 3
 
 POLISH_ITERATIONS, POLISH_PATIENCE = 100, 10
 """Iteration budget and patience of round 3."""
+
+POLISH_ROUNDS, POLISH_GAIN = 6, 1e-5
+"""Round 3 runs again, at most this many times in all, on the missed poses beside one whose
+closest attempt came closer by more than this (m): the closest poses continue along the screw,
+as in the sequential search."""
 
 
 class ForcedDeviation(NamedTuple):
@@ -282,10 +289,21 @@ def _batched(
         ]
     ]
     solve(jobs, max_iterations=DRAW_ITERATIONS)
-    # 2. continuation from the neighbours' solutions (or closest attempts) and the closest
-    # attempts, polished on the distance itself
-    jobs = [(k, q) for k in missed() for q in [*_neighbours(best, k), *_closest(attempts[k])]]
-    solve(jobs, max_iterations=POLISH_ITERATIONS, patience=POLISH_PATIENCE, closest=True)
+    # 3. the closest attempts and the neighbours' best, by least squares and on the distance
+    # itself, again beside every pose that came closer
+    todo = missed()
+    for _ in range(POLISH_ROUNDS):
+        before = [b.error for b in best]
+        jobs = [(k, q) for k in todo for q in [*_neighbours(best, k), *_closest(attempts[k])]]
+        jobs += jobs  # each start both ways: least squares and the distance itself
+        closest = np.arange(len(jobs)) >= len(jobs) // 2
+        solve(jobs, max_iterations=POLISH_ITERATIONS, patience=POLISH_PATIENCE, closest=closest)
+        # again beside a pose that came closer: the closest poses continue along the screw
+        better = [k for k, e in enumerate(before) if best[k].error < e - POLISH_GAIN]
+        beside = {j for k in better for j in (k - 1, k + 1) if 0 <= j < len(taus)}
+        todo = [k for k in sorted(beside) if not reached[k]]
+        if not todo:
+            break
     return [TauReach(float(t), bool(reached[k]), best[k]) for k, t in enumerate(taus)]
 
 
