@@ -132,7 +132,7 @@ def batch_ik(
         T, J_s = chain.kinematics(q)
         p = T[:, :3, 3]
         dp = p_goal[active] - p
-        dw = rotation_vectors(R_goal[active] @ T[:, :3, :3].mT)
+        dw = rotation_vectors(R_goal[active] @ np.swapaxes(T[:, :3, :3], 1, 2))
         ep = np.sqrt(np.einsum("ki,ki->k", dp, dp))
         ew = np.sqrt(np.einsum("ki,ki->k", dw, dw))
         error = ep + 0.1 * ew
@@ -164,7 +164,8 @@ def batch_ik(
         else:
             W2 = w2
         J = J_s
-        J[:, :3] -= cross(p[:, None, :], J_s[:, 3:].mT).mT  # the point Jacobian
+        # the point Jacobian [J_v - [p] J_ω; J_ω]
+        J[:, :3] -= np.swapaxes(cross(p[:, None, :], np.swapaxes(J_s[:, 3:], 1, 2)), 1, 2)
         lb = np.maximum(lower - q, -MAX_JOINT_STEP)
         ub = np.minimum(upper - q, MAX_JOINT_STEP)
         dq = _box_step(J, e, W2, lb, ub)

@@ -133,8 +133,9 @@ class PoeChain:
         axis = np.einsum("nijb,nj->nib", R[:n], self._axes)  # (n, 3, B)
         point = np.einsum("nijb,nj->nib", R[:n], self._points) + t[:n]
         J = np.empty((B, 6, n))
-        J[:, :3, self.order] = np.where(self._rev, cross(point.mT, axis.mT), axis.mT).mT.T
-        J[:, 3:, self.order] = np.where(self._rev, axis.mT, 0.0).mT.T
+        point, axis = np.swapaxes(point, 1, 2), np.swapaxes(axis, 1, 2)  # (n, B, 3)
+        J[:, :3, self.order] = np.where(self._rev, cross(point, axis), axis).transpose(1, 2, 0)
+        J[:, 3:, self.order] = np.where(self._rev, axis, 0.0).transpose(1, 2, 0)
         T = np.zeros((B, 4, 4))
         T[:, :3, :3] = np.einsum("ikb,kj->bij", R[n], self.home[:3, :3])
         T[:, :3, 3] = np.einsum("ijb,j->bi", R[n], self.home[:3, 3]) + t[n].T
