@@ -31,6 +31,7 @@ from ..ik.collision import ObstacleAvoidance, blocked_message
 from ..ik.multistart import GoalSearch, find_goal_configurations, pose_ik
 from ..robot.kinematic import Kinematic
 from ..robot.obstacles import check_obstacles
+from ..robot.poe import batch_kinematics
 from .context import PLAN_BUDGET, BudgetExhausted, Outcome, PlanContext
 from .evaluate import combined_screw_deviation, evaluate_path
 from .options import PlanOptions, Progress
@@ -263,7 +264,7 @@ def _repair(
 def _deviation(ctx: PlanContext, candidate: Candidate, T_start: NDArray, T_goal: NDArray) -> float:
     """A reached candidate's largest distance from the screw (m-eq), by FK: each row's position
     + 0.1 m/rad orientation error at its nearest point of the screw."""
-    poses = np.array([ctx.robot.kinematics(q)[0] for q in candidate.rows])
+    poses = batch_kinematics(ctx.robot, np.array(candidate.rows))[0]
     return combined_screw_deviation(poses, T_start, T_goal)
 
 

@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 from ..geometry.so3 import cross
 
 if TYPE_CHECKING:
+    from .kinematic import Kinematic
     from .robot import Robot
 
 CHECK_TOLERANCE = 1e-9
@@ -173,6 +174,23 @@ def poe_chain(robot: object) -> PoeChain | None:
     except AttributeError:
         pass
     return chain
+
+
+def batch_kinematics(robot: Kinematic, Q: NDArray) -> tuple[NDArray, NDArray]:
+    """``(T_world_ee, J_s)`` of every row of ``Q`` (B, n): (B, 4, 4) and (B, 6, n).
+
+    The chain's vectorised PoE where :func:`poe_chain` has one (equal to MuJoCo's to
+    :data:`CHECK_TOLERANCE`), else ``robot.kinematics`` row by row.
+    """
+    Q = np.asarray(Q, dtype=float).reshape(-1, robot.n)
+    chain = poe_chain(robot)
+    if chain is not None:
+        return chain.kinematics(Q)
+    T = np.empty((len(Q), 4, 4))
+    J = np.empty((len(Q), 6, robot.n))
+    for k, q in enumerate(Q):
+        T[k], J[k] = robot.kinematics(q)
+    return T, J
 
 
 def _extract(robot: Robot) -> PoeChain | None:

@@ -11,7 +11,8 @@ import pytest
 from sclerp_qp import robots
 from sclerp_qp.apps.scenes import scene_path
 from sclerp_qp.geometry.so3 import rotation_vector
-from sclerp_qp.robot.poe import poe_chain
+from sclerp_qp.robot import poe
+from sclerp_qp.robot.poe import batch_kinematics, poe_chain
 from sclerp_qp.robot.robot import Robot
 
 # Rotated and offset body frames, a joint with a non-zero ref, a slide joint, and a hinge on the
@@ -136,3 +137,16 @@ def test_a_robot_whose_kinematics_the_chain_does_not_match_has_none():
     )
     assert poe_chain(fake) is None
     assert poe_chain(SimpleNamespace(n=2)) is None  # no MuJoCo model at all
+
+
+def test_batch_kinematics_equals_mujoco_with_and_without_a_chain(monkeypatch):
+    robot = robots.ur5e()
+    Q = np.random.default_rng(5).uniform(robot.lower, robot.upper, (6, robot.n))
+    expected = [robot.kinematics(q) for q in Q]
+    T, J = batch_kinematics(robot, Q)
+    np.testing.assert_allclose(T, [e[0] for e in expected], atol=1e-9)
+    np.testing.assert_allclose(J, [e[1] for e in expected], atol=1e-9)
+    monkeypatch.setattr(poe, "poe_chain", lambda robot: None)  # the row-by-row path
+    T, J = batch_kinematics(robot, Q)
+    np.testing.assert_array_equal(T, [e[0] for e in expected])
+    np.testing.assert_array_equal(J, [e[1] for e in expected])
