@@ -25,10 +25,15 @@ one linearised row per waypoint, and the rows' norm curvature weighted by the ep
 multipliers of the previous QP (the Lagrangian's Hessian of the minimax) enters the objective; a
 trust region on ``q`` and ``tau`` keeps the model honest (the step is accepted by the ratio of
 actual to predicted decrease of the merit, recomputed by FK). The QP is sparse and banded (one
-``(n+1)``-block a waypoint, coupled to its neighbours by the step and smoothness rows); OSQP solves
-it, set up once per candidate with its data updated in place (a retry with a smaller trust region
-changes only the bounds, so OSQP does not refactor), warm-started, to a moderate accuracy: the
-ratio test judges every step, so an inexact QP solution costs a retry, not a wrong path.
+``(n+1)``-block a waypoint, coupled to its neighbours by the step and smoothness rows). Its
+backend (``OptimizerOptions.solver``, one class a solver) is set up once per candidate and its
+data updated in place (a retry with a smaller trust region changes only the bounds). PIQP, a
+sparse proximal interior-point method (a declared dependency), is the default: it solves each QP
+to ~1e-8 in ~13 iterations with its multistage KKT factorisation of the banded system. OSQP is
+the fallback when PIQP is not installed, raises or finds no step on a candidate (OSQP then takes
+that candidate over): warm-started, capped at 100 iterations (which it reaches on most of these
+QPs), its steps are inexact; the ratio test judges every step, so an inexact QP solution costs a
+retry, not a wrong path.
 
 Several initial paths (:func:`initial_paths`) are ranked by their largest error before any QP
 (forward kinematics only); the best are screened by a few SQP iterations at a quarter of the
@@ -186,6 +191,8 @@ class OptimizerOptions:
             :func:`optimize_path` closes what is left.
         stall: A candidate's SQP stops once two iterations have lowered its largest error by
             less than this fraction of it (0: run every iteration).
+        solver: The QP backend, one of :data:`SOLVERS`: ``"auto"`` (PIQP if installed, else
+            OSQP), ``"piqp"`` (OSQP if PIQP is missing or fails on a candidate) or ``"osqp"``.
     """
 
     waypoints: int = 100
@@ -199,8 +206,11 @@ class OptimizerOptions:
     smooth_weight: float = 0.1
     goal_weight: float = 100.0
     stall: float = 0.005
+    solver: str = "auto"
 
     def __post_init__(self) -> None:
+        if self.solver not in SOLVERS:
+            raise InvalidInputError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
         for name in ("waypoints", "coarsening", "prescreen", "keep"):
             if getattr(self, name) < 1:
                 raise InvalidInputError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -496,6 +506,32 @@ _MIN_SCALE = 2e-5  # the smallest error scale s the weights are relative to (m)
 _STEP_MARGIN = 0.995  # the QP keeps each step this fraction of the bound (OSQP's tolerance)
 _VIOLATION = 10.0  # the exact penalty on an extra row's violation, per metre-equivalent
 
+_FINE_MIN_RADIUS = 0.03  # the smallest trust region a refined path starts with
+
+
+# --- QP backends ------------------------------------------------------------------------------
+
+SOLVERS = ("auto", "piqp", "osqp")
+"""The optimiser's QP backends: ``"auto"`` is PIQP when it is installed, else OSQP."""
+
+
+class _QpBackend:
+    """One candidate's QP solver: set up on the first QP (or a new pattern), then updated.
+
+    ``solve(P, q, A, lo, hi, nv, new, fresh)`` takes the QP ``min 0.5 x'Px + q'x, lo <= Ax <= hi``
+    (``P`` its upper triangle, CSC; the first ``nv`` rows of ``A`` the identity, the variables'
+    boxes), ``new`` if the sparsity pattern changed (set up again), ``fresh`` if ``P``, ``q``
+    and ``A`` changed (else only the bounds did: a trust-region retry). It returns ``(x, y)``,
+    the step and the multipliers of A's rows in OSQP's sign convention (> 0 at an active upper
+    bound), or None if it has no usable step.
+    """
+
+    name: str
+
+    def solve(self, P, q, A, lo, hi, nv: int, new: bool, fresh: bool):  # pragma: no cover
+        raise NotImplementedError
+
+
 _OSQP = {
     "verbose": False,
     "eps_abs": 1e-4,
@@ -507,11 +543,113 @@ _OSQP = {
     "check_termination": 10,
 }
 
-
-_FINE_MIN_RADIUS = 0.03  # the smallest trust region a refined path starts with
-
 _USABLE = ("solved", "solved inaccurate", "maximum iterations reached")
 """OSQP outcomes whose iterate is a usable step (the ratio test judges it by FK anyway)."""
+
+
+class _OsqpBackend(_QpBackend):
+    """OSQP (ADMM), warm-started, to a moderate accuracy (it stops at 100 iterations)."""
+
+    name = "osqp"
+
+    def __init__(self) -> None:
+        self._solver: osqp.OSQP | None = None
+
+    def solve(self, P, q, A, lo, hi, nv: int, new: bool, fresh: bool):
+        if self._solver is None or new:
+            self._solver = osqp.OSQP()
+            self._solver.setup(P, q, A, lo, hi, **_OSQP)
+        elif fresh:
+            self._solver.update(q=q, l=lo, u=hi, Px=P.data, Ax=A.data)
+        else:  # only the bounds change: OSQP does not refactor
+            self._solver.update(l=lo, u=hi)
+        res = self._solver.solve(raise_error=False)
+        if res.info.status not in _USABLE or res.x is None:
+            return None
+        x = np.asarray(res.x)
+        return (x, np.asarray(res.y)) if np.all(np.isfinite(x)) else None
+
+
+_PIQP = {"eps_abs": 1e-6, "eps_rel": 1e-7, "preconditioner_iter": 3, "verbose": False}
+
+
+class _PiqpBackend(_QpBackend):
+    """PIQP (a sparse proximal interior point method), to near-exact accuracy in ~13 iterations.
+
+    The identity rows of ``A`` become PIQP's variable bounds and the rest its inequality rows
+    ``h_l <= G x <= h_u``; its banded KKT system is factorised by the multistage solver.
+    """
+
+    name = "piqp"
+
+    def __init__(self) -> None:
+        import piqp  # optional: OSQP is the fallback
+
+        self._piqp = piqp
+        self._solver = None
+
+    def solve(self, P, q, A, lo, hi, nv: int, new: bool, fresh: bool):
+        piqp = self._piqp
+        if self._solver is None or new:
+            self._solver = piqp.SparseSolver()
+            for key, value in _PIQP.items():
+                setattr(self._solver.settings, key, value)
+            self._solver.settings.kkt_solver = piqp.KKTSolver.sparse_multistage
+            G = A[nv:].tocsc()
+            self._solver.setup(P, q, None, None, G, lo[nv:], hi[nv:], lo[:nv], hi[:nv])
+        elif fresh:
+            G = A[nv:].tocsc()
+            self._solver.update(P=P, c=q, G=G, h_l=lo[nv:], h_u=hi[nv:], x_l=lo[:nv], x_u=hi[:nv])
+        else:
+            self._solver.update(h_l=lo[nv:], h_u=hi[nv:], x_l=lo[:nv], x_u=hi[:nv])
+        status = self._solver.solve()
+        if status not in (piqp.PIQP_SOLVED, piqp.PIQP_MAX_ITER_REACHED):
+            return None
+        r = self._solver.result
+        x = np.array(r.x)
+        if not np.all(np.isfinite(x)):
+            return None
+        y = np.concatenate([np.subtract(r.z_bu, r.z_bl), np.subtract(r.z_u, r.z_l)])
+        return x, y
+
+
+class _FallbackBackend(_QpBackend):
+    """``primary``, and OSQP for the rest of the candidate once it raises or finds no step."""
+
+    def __init__(self, primary: _QpBackend) -> None:
+        self.primary, self.fallback = primary, _OsqpBackend()
+        self.name = primary.name
+        self.failed = False
+
+    def solve(self, P, q, A, lo, hi, nv: int, new: bool, fresh: bool):
+        if not self.failed:
+            try:
+                got = self.primary.solve(P, q, A, lo, hi, nv, new, fresh)
+            except Exception:  # any failure of the primary: OSQP takes over
+                got = None
+            if got is not None:
+                return got
+            self.failed = True
+            self.name = self.fallback.name
+            new = True
+        return self.fallback.solve(P, q, A, lo, hi, nv, new, fresh)
+
+
+@functools.cache
+def piqp_available() -> bool:
+    """True if PIQP imports (it is then the default backend)."""
+    try:
+        import piqp  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _backend(solver: str) -> _QpBackend:
+    """A fresh backend for one candidate (``solver`` one of :data:`SOLVERS`)."""
+    if solver == "osqp" or not piqp_available():
+        return _OsqpBackend()
+    return _FallbackBackend(_PiqpBackend())
 
 
 class _Sqp:
@@ -542,7 +680,7 @@ class _Sqp:
         self.radius = opts.trust_region
         self.lam = np.zeros(self.K)  # multipliers of the epigraph rows (sum 1 once solved)
         self.solves = 0
-        self._solver: osqp.OSQP | None = None
+        self._backend = _backend(opts.solver)
         self._shape: tuple | None = None
         self.terms = self._terms(self.Q, self.tau)
         self.worst = float(self.terms.c.max())
@@ -837,23 +975,14 @@ class _Sqp:
         )
 
     def _solve(self, P, lin, A, lo, hi, signature: tuple, fresh: bool) -> NDArray | None:
-        """Solve; set OSQP up only when the pattern changes, else update its data in place."""
+        """Solve by the candidate's backend (set up again only when the pattern changes)."""
         self.solves += 1
-        if self._solver is None or signature != self._shape:
-            self._solver = osqp.OSQP()
-            self._solver.setup(P, lin, A, lo, hi, **_OSQP)
-            self._shape = signature
-        elif fresh:
-            self._solver.update(q=lin, l=lo, u=hi, Px=P.data, Ax=A.data)
-        else:  # a retry with a smaller trust region: only the bounds change, no refactoring
-            self._solver.update(l=lo, u=hi)
-        res = self._solver.solve(raise_error=False)
-        if res.info.status not in _USABLE or res.x is None:
+        new = signature != self._shape
+        self._shape = signature
+        got = self._backend.solve(P, lin, A, lo, hi, len(lin), new, fresh)
+        if got is None:
             return None
-        x = np.asarray(res.x)
-        if not np.all(np.isfinite(x)):
-            return None
-        self._duals = np.asarray(res.y)
+        x, self._duals = got
         return x
 
 

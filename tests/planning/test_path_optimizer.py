@@ -175,3 +175,46 @@ def test_bad_input_is_named():
         po.path_problem(robot, q, robot.fk(q), max_step=0.0)
     with pytest.raises(InvalidInputError, match="keep"):
         po.OptimizerOptions(keep=0)
+
+
+def _small_problem():
+    robot = sq.robots.get("ur5e")
+    case = make_cases(robot, "ur5e", "global", 2)[1]
+    problem = po.path_problem(robot, case.q_start, case.T_goal)
+    initial = [po._joint_line(case.q_start, case.q_goal, problem.step)]
+    return robot, case, problem, initial
+
+
+_SMALL = {"waypoints": 30, "prescreen": 1, "keep": 1, "screen_iterations": 2, "iterations": 4}
+
+
+@pytest.mark.parametrize("solver", po.SOLVERS)
+def test_every_backend_gives_a_valid_path(solver):
+    robot, case, problem, initial = _small_problem()
+    opts = po.OptimizerOptions(solver=solver, **_SMALL)
+    out = po.optimize_path(problem, case.q_start, initial, opts)
+    assert out is not None and out.qp_solves > 0
+    _check_path(robot, problem, case.q_start, out)
+
+
+def test_the_default_backend_is_piqp_when_installed_and_osqp_takes_over_when_it_fails(
+    monkeypatch,
+):
+    pytest.importorskip("piqp")
+    assert po.piqp_available()
+    backend = po._backend("auto")
+    assert isinstance(backend, po._FallbackBackend) and backend.name == "piqp"
+    assert isinstance(po._backend("osqp"), po._OsqpBackend)
+
+    def broken(self, *args):
+        raise RuntimeError("piqp broke")
+
+    monkeypatch.setattr(po._PiqpBackend, "solve", broken)
+    robot, case, problem, initial = _small_problem()
+    out = po.optimize_path(problem, case.q_start, initial, po.OptimizerOptions(**_SMALL))
+    assert out is not None
+    _check_path(robot, problem, case.q_start, out)
+    monkeypatch.setattr(po, "piqp_available", lambda: False)  # PIQP missing: OSQP
+    assert isinstance(po._backend("piqp"), po._OsqpBackend)
+    with pytest.raises(InvalidInputError, match="solver"):
+        po.OptimizerOptions(solver="gurobi")
