@@ -198,7 +198,7 @@ class OptimizerOptions:
     waypoints: int = 100
     coarsening: int = 4
     prescreen: int = 6
-    screen_iterations: int = 6
+    screen_iterations: int = 12
     keep: int = 2
     iterations: int = 15
     trust_region: float = 0.3
@@ -295,7 +295,8 @@ def _posture_path(problem: PathProblem, q_start: NDArray, q_goal: NDArray, weigh
     Row i targets ``T(i/k)`` and the posture ``q_start + (i/k)(q_goal - q_start)`` with cost
     ``weight`` (both arrive together, so the rows cannot stall); rows that converge on
     ``T_goal`` end it (or, if they do not get there, a joint line to ``q_goal``). Light weights
-    stay near the screw, heavy ones near the joint line.
+    stay near the screw, heavy ones near the joint line. The rows converging on the goal get 3
+    QP iterations each (10 cost twice the time and gave the same starts, measured).
     """
     step, motion = problem.step, problem.motion
     k = max(
@@ -316,7 +317,7 @@ def _posture_path(problem: PathProblem, q_start: NDArray, q_goal: NDArray, weigh
         if dq is not None:
             q = q + dq
         rows.append(q.copy())
-    path = _polish_goal(problem, np.array(rows), max_rows=30)
+    path = _polish_goal(problem, np.array(rows), max_rows=30, row_iterations=3)
     if _reaches(problem, path[-1]):
         return path
     return np.vstack([path, _joint_line(path[-1], q_goal, step)[1:]])
@@ -1074,11 +1075,14 @@ def _reaches(problem: PathProblem, q: NDArray) -> bool:
 _POLISH = QpWeights(position=1.0, orientation=0.5, damping=1e-8, posture=0.0)
 
 
-def _polish_goal(problem: PathProblem, rows: NDArray, max_rows: int = 20) -> NDArray:
+def _polish_goal(
+    problem: PathProblem, rows: NDArray, max_rows: int = 20, row_iterations: int = 10
+) -> NDArray:
     """Drive the last row onto ``T_goal`` (a third of the tolerances) within its step box.
 
-    Up to 10 QP iterations move the last row inside the limits and within the step of the row
-    before it; if that does not reach, rows that converge on the goal are appended.
+    Up to ``row_iterations`` QP iterations move the last row inside the limits and within the
+    step of the row before it; if that does not reach, rows that converge on the goal are
+    appended, each of up to ``row_iterations`` iterations (the last allowed one of 10).
     """
     tol = (0.3 * problem.position_tolerance, 0.3 * problem.orientation_tolerance)
     rows = rows.copy()
@@ -1090,7 +1094,7 @@ def _polish_goal(problem: PathProblem, rows: NDArray, max_rows: int = 20) -> NDA
         hi = np.minimum(problem.upper, anchor + problem.step)
         if extra == 0 and len(rows) == 1:
             lo, hi = q, q
-        for _ in range(10):
+        for _ in range(row_iterations if extra < max_rows else 10):
             T, J_s = problem.robot.kinematics(q)
             e = pose_error(T, problem.T_goal)
             if np.linalg.norm(e[:3]) <= tol[0] and np.linalg.norm(e[3:]) <= tol[1]:
