@@ -604,8 +604,10 @@ class _PiqpBackend(_QpBackend):
         else:
             self._solver.update(h_l=lo[nv:], h_u=hi[nv:], x_l=lo[:nv], x_u=hi[:nv])
         status = self._solver.solve()
+        if status in (piqp.PIQP_PRIMAL_INFEASIBLE, piqp.PIQP_DUAL_INFEASIBLE):
+            raise _Unsolved(str(status))
         if status not in (piqp.PIQP_SOLVED, piqp.PIQP_MAX_ITER_REACHED):
-            return None
+            raise RuntimeError(f"PIQP failed: {status}")
         r = self._solver.result
         x = np.array(r.x)
         if not np.all(np.isfinite(x)):
@@ -614,8 +616,19 @@ class _PiqpBackend(_QpBackend):
         return x, y
 
 
+class _Unsolved(Exception):
+    """A backend found this QP infeasible (e.g. step rows a coarse start breaks by more than the
+    trust region allows)."""
+
+
 class _FallbackBackend(_QpBackend):
-    """``primary``, and OSQP for the rest of the candidate once it raises or finds no step."""
+    """``primary``; OSQP for a QP it finds infeasible, and for the rest of the candidate once it
+    fails otherwise (raises).
+
+    On an infeasible QP OSQP's iterate at its iteration cap is the step the optimiser had before
+    PIQP (the ratio test judges it), where None would shrink the trust region, which cannot
+    help step rows broken by more than it.
+    """
 
     def __init__(self, primary: _QpBackend) -> None:
         self.primary, self.fallback = primary, _OsqpBackend()
@@ -625,11 +638,11 @@ class _FallbackBackend(_QpBackend):
     def solve(self, P, q, A, lo, hi, nv: int, new: bool, fresh: bool):
         if not self.failed:
             try:
-                got = self.primary.solve(P, q, A, lo, hi, nv, new, fresh)
-            except Exception:  # any failure of the primary: OSQP takes over
-                got = None
-            if got is not None:
-                return got
+                return self.primary.solve(P, q, A, lo, hi, nv, new, fresh)
+            except _Unsolved:  # this QP only
+                return _OsqpBackend().solve(P, q, A, lo, hi, nv, True, True)
+            except Exception:  # any other failure of the primary: OSQP takes over
+                pass
             self.failed = True
             self.name = self.fallback.name
             new = True

@@ -218,3 +218,23 @@ def test_the_default_backend_is_piqp_when_installed_and_osqp_takes_over_when_it_
     assert isinstance(po._backend("piqp"), po._OsqpBackend)
     with pytest.raises(InvalidInputError, match="solver"):
         po.OptimizerOptions(solver="gurobi")
+
+
+def test_a_qp_piqp_finds_infeasible_goes_to_osqp_alone(monkeypatch):
+    pytest.importorskip("piqp")
+    import scipy.sparse as sparse
+
+    P = sparse.csc_matrix(np.eye(2))
+    A = sparse.csc_matrix(np.vstack([np.eye(2), [[1.0, 1.0]]]))
+    q, lo, hi = np.array([-1.0, -1.0]), np.array([-1.0, -1.0, -np.inf]), np.array([1, 1, 0.5])
+    backend = po._backend("piqp")
+    x, y = backend.solve(P, q, A, lo, hi, 2, True, True)
+    assert np.allclose(x, [0.25, 0.25], atol=1e-5) and y[2] == pytest.approx(0.75, abs=1e-4)
+
+    def infeasible(self, *args):
+        raise po._Unsolved("infeasible")
+
+    monkeypatch.setattr(po._PiqpBackend, "solve", infeasible)
+    x, y = backend.solve(P, q, A, lo, hi, 2, False, True)  # OSQP, for this QP alone
+    assert np.allclose(x, [0.25, 0.25], atol=1e-3) and y[2] == pytest.approx(0.75, abs=1e-2)
+    assert backend.name == "piqp" and not backend.failed
