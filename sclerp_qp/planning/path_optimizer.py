@@ -29,11 +29,13 @@ actual to predicted decrease of the merit, recomputed by FK). The QP is sparse a
 backend (``OptimizerOptions.solver``, one class a solver) is set up once per candidate and its
 data updated in place (a retry with a smaller trust region changes only the bounds). PIQP, a
 sparse proximal interior-point method (a declared dependency), is the default: it solves each QP
-to ~1e-8 in ~13 iterations with its multistage KKT factorisation of the banded system. OSQP is
-the fallback when PIQP is not installed, raises or finds no step on a candidate (OSQP then takes
-that candidate over): warm-started, capped at 100 iterations (which it reaches on most of these
-QPs), its steps are inexact; the ratio test judges every step, so an inexact QP solution costs a
-retry, not a wrong path.
+to ~1e-8 of the optimum in ~13 iterations (multistage KKT factorisation of the banded system),
+in about the time OSQP takes to stop at its 100-iteration cap, which it reaches on most of these
+QPs with a step ~1e-3 m-eq off the optimum (measured on the Panda's and UR5e's QPs: 5-8 ms a QP
+of 100 waypoints for either). OSQP is the fallback: for a QP PIQP finds infeasible (OSQP's
+iterate at the cap is then the step), and for the rest of a candidate once PIQP fails otherwise
+or is not installed. The ratio test judges every step, so an inexact QP solution costs a retry,
+not a wrong path.
 
 Several initial paths (:func:`initial_paths`) are ranked by their largest error before any QP
 (forward kinematics only); the best are screened by a few SQP iterations at a quarter of the
@@ -198,7 +200,7 @@ class OptimizerOptions:
     waypoints: int = 100
     coarsening: int = 4
     prescreen: int = 6
-    screen_iterations: int = 12
+    screen_iterations: int = 6
     keep: int = 2
     iterations: int = 15
     trust_region: float = 0.3
