@@ -25,10 +25,17 @@ one linearised row per waypoint, and the rows' norm curvature weighted by the ep
 multipliers of the previous QP (the Lagrangian's Hessian of the minimax) enters the objective; a
 trust region on ``q`` and ``tau`` keeps the model honest (the step is accepted by the ratio of
 actual to predicted decrease of the merit, recomputed by FK). The QP is sparse and banded (one
-``(n+1)``-block a waypoint, coupled to its neighbours by the step and smoothness rows); OSQP solves
-it, set up once per candidate with its data updated in place (a retry with a smaller trust region
-changes only the bounds, so OSQP does not refactor), warm-started, to a moderate accuracy: the
-ratio test judges every step, so an inexact QP solution costs a retry, not a wrong path.
+``(n+1)``-block a waypoint, coupled to its neighbours by the step and smoothness rows). Its
+backend (``OptimizerOptions.solver``, one class a solver) is set up once per candidate and its
+data updated in place (a retry with a smaller trust region changes only the bounds). PIQP, a
+sparse proximal interior-point method (a declared dependency), is the default: it solves each QP
+to ~1e-8 of the optimum in ~13 iterations (multistage KKT factorisation of the banded system),
+in about the time OSQP takes to stop at its 100-iteration cap, which it reaches on most of these
+QPs with a step ~1e-3 m-eq off the optimum (measured on the Panda's and UR5e's QPs: 5-8 ms a QP
+of 100 waypoints for either). OSQP is the fallback: for a QP PIQP finds infeasible (OSQP's
+iterate at the cap is then the step), and for the rest of a candidate once PIQP fails otherwise
+or is not installed. The ratio test judges every step, so an inexact QP solution costs a retry,
+not a wrong path.
 
 Several initial paths (:func:`initial_paths`) are ranked by their largest error before any QP
 (forward kinematics only); the best are screened by a few SQP iterations at a quarter of the
@@ -186,6 +193,8 @@ class OptimizerOptions:
             :func:`optimize_path` closes what is left.
         stall: A candidate's SQP stops once two iterations have lowered its largest error by
             less than this fraction of it (0: run every iteration).
+        solver: The QP backend, one of :data:`SOLVERS`: ``"auto"`` (PIQP if installed, else
+            OSQP), ``"piqp"`` (OSQP if PIQP is missing or fails on a candidate) or ``"osqp"``.
     """
 
     waypoints: int = 100
@@ -199,8 +208,11 @@ class OptimizerOptions:
     smooth_weight: float = 0.1
     goal_weight: float = 100.0
     stall: float = 0.005
+    solver: str = "auto"
 
     def __post_init__(self) -> None:
+        if self.solver not in SOLVERS:
+            raise InvalidInputError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
         for name in ("waypoints", "coarsening", "prescreen", "keep"):
             if getattr(self, name) < 1:
                 raise InvalidInputError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -285,7 +297,8 @@ def _posture_path(problem: PathProblem, q_start: NDArray, q_goal: NDArray, weigh
     Row i targets ``T(i/k)`` and the posture ``q_start + (i/k)(q_goal - q_start)`` with cost
     ``weight`` (both arrive together, so the rows cannot stall); rows that converge on
     ``T_goal`` end it (or, if they do not get there, a joint line to ``q_goal``). Light weights
-    stay near the screw, heavy ones near the joint line.
+    stay near the screw, heavy ones near the joint line. The rows converging on the goal get 3
+    QP iterations each (10 cost twice the time and gave the same starts, measured).
     """
     step, motion = problem.step, problem.motion
     k = max(
@@ -306,7 +319,7 @@ def _posture_path(problem: PathProblem, q_start: NDArray, q_goal: NDArray, weigh
         if dq is not None:
             q = q + dq
         rows.append(q.copy())
-    path = _polish_goal(problem, np.array(rows), max_rows=30)
+    path = _polish_goal(problem, np.array(rows), max_rows=30, row_iterations=3)
     if _reaches(problem, path[-1]):
         return path
     return np.vstack([path, _joint_line(path[-1], q_goal, step)[1:]])
@@ -496,6 +509,32 @@ _MIN_SCALE = 2e-5  # the smallest error scale s the weights are relative to (m)
 _STEP_MARGIN = 0.995  # the QP keeps each step this fraction of the bound (OSQP's tolerance)
 _VIOLATION = 10.0  # the exact penalty on an extra row's violation, per metre-equivalent
 
+_FINE_MIN_RADIUS = 0.03  # the smallest trust region a refined path starts with
+
+
+# --- QP backends ------------------------------------------------------------------------------
+
+SOLVERS = ("auto", "piqp", "osqp")
+"""The optimiser's QP backends: ``"auto"`` is PIQP when it is installed, else OSQP."""
+
+
+class _QpBackend:
+    """One candidate's QP solver: set up on the first QP (or a new pattern), then updated.
+
+    ``solve(P, q, A, lo, hi, nv, new, fresh)`` takes the QP ``min 0.5 x'Px + q'x, lo <= Ax <= hi``
+    (``P`` its upper triangle, CSC; the first ``nv`` rows of ``A`` the identity, the variables'
+    boxes), ``new`` if the sparsity pattern changed (set up again), ``fresh`` if ``P``, ``q``
+    and ``A`` changed (else only the bounds did: a trust-region retry). It returns ``(x, y)``,
+    the step and the multipliers of A's rows in OSQP's sign convention (> 0 at an active upper
+    bound), or None if it has no usable step.
+    """
+
+    name: str
+
+    def solve(self, P, q, A, lo, hi, nv: int, new: bool, fresh: bool):  # pragma: no cover
+        raise NotImplementedError
+
+
 _OSQP = {
     "verbose": False,
     "eps_abs": 1e-4,
@@ -507,11 +546,126 @@ _OSQP = {
     "check_termination": 10,
 }
 
-
-_FINE_MIN_RADIUS = 0.03  # the smallest trust region a refined path starts with
-
 _USABLE = ("solved", "solved inaccurate", "maximum iterations reached")
 """OSQP outcomes whose iterate is a usable step (the ratio test judges it by FK anyway)."""
+
+
+class _OsqpBackend(_QpBackend):
+    """OSQP (ADMM), warm-started, to a moderate accuracy (it stops at 100 iterations)."""
+
+    name = "osqp"
+
+    def __init__(self) -> None:
+        self._solver: osqp.OSQP | None = None
+
+    def solve(self, P, q, A, lo, hi, nv: int, new: bool, fresh: bool):
+        if self._solver is None or new:
+            self._solver = osqp.OSQP()
+            self._solver.setup(P, q, A, lo, hi, **_OSQP)
+        elif fresh:
+            self._solver.update(q=q, l=lo, u=hi, Px=P.data, Ax=A.data)
+        else:  # only the bounds change: OSQP does not refactor
+            self._solver.update(l=lo, u=hi)
+        res = self._solver.solve(raise_error=False)
+        if res.info.status not in _USABLE or res.x is None:
+            return None
+        x = np.asarray(res.x)
+        return (x, np.asarray(res.y)) if np.all(np.isfinite(x)) else None
+
+
+_PIQP = {"eps_abs": 1e-6, "eps_rel": 1e-7, "preconditioner_iter": 3, "verbose": False}
+
+
+class _PiqpBackend(_QpBackend):
+    """PIQP (a sparse proximal interior point method), to near-exact accuracy in ~13 iterations.
+
+    The identity rows of ``A`` become PIQP's variable bounds and the rest its inequality rows
+    ``h_l <= G x <= h_u``; its banded KKT system is factorised by the multistage solver.
+    """
+
+    name = "piqp"
+
+    def __init__(self) -> None:
+        import piqp  # optional: OSQP is the fallback
+
+        self._piqp = piqp
+        self._solver = None
+
+    def solve(self, P, q, A, lo, hi, nv: int, new: bool, fresh: bool):
+        piqp = self._piqp
+        if self._solver is None or new:
+            self._solver = piqp.SparseSolver()
+            for key, value in _PIQP.items():
+                setattr(self._solver.settings, key, value)
+            self._solver.settings.kkt_solver = piqp.KKTSolver.sparse_multistage
+            G = A[nv:].tocsc()
+            self._solver.setup(P, q, None, None, G, lo[nv:], hi[nv:], lo[:nv], hi[:nv])
+        elif fresh:
+            G = A[nv:].tocsc()
+            self._solver.update(P=P, c=q, G=G, h_l=lo[nv:], h_u=hi[nv:], x_l=lo[:nv], x_u=hi[:nv])
+        else:
+            self._solver.update(h_l=lo[nv:], h_u=hi[nv:], x_l=lo[:nv], x_u=hi[:nv])
+        status = self._solver.solve()
+        if status in (piqp.PIQP_PRIMAL_INFEASIBLE, piqp.PIQP_DUAL_INFEASIBLE):
+            raise _Unsolved(str(status))
+        if status not in (piqp.PIQP_SOLVED, piqp.PIQP_MAX_ITER_REACHED):
+            raise RuntimeError(f"PIQP failed: {status}")
+        r = self._solver.result
+        x = np.array(r.x)
+        if not np.all(np.isfinite(x)):
+            return None
+        y = np.concatenate([np.subtract(r.z_bu, r.z_bl), np.subtract(r.z_u, r.z_l)])
+        return x, y
+
+
+class _Unsolved(Exception):
+    """A backend found this QP infeasible (e.g. step rows a coarse start breaks by more than the
+    trust region allows)."""
+
+
+class _FallbackBackend(_QpBackend):
+    """``primary``; OSQP for a QP it finds infeasible, and for the rest of the candidate once it
+    fails otherwise (raises).
+
+    On an infeasible QP OSQP's iterate at its iteration cap is the step the optimiser had before
+    PIQP (the ratio test judges it), where None would shrink the trust region, which cannot
+    help step rows broken by more than it.
+    """
+
+    def __init__(self, primary: _QpBackend) -> None:
+        self.primary, self.fallback = primary, _OsqpBackend()
+        self.name = primary.name
+        self.failed = False
+
+    def solve(self, P, q, A, lo, hi, nv: int, new: bool, fresh: bool):
+        if not self.failed:
+            try:
+                return self.primary.solve(P, q, A, lo, hi, nv, new, fresh)
+            except _Unsolved:  # this QP only
+                return _OsqpBackend().solve(P, q, A, lo, hi, nv, True, True)
+            except Exception:  # any other failure of the primary: OSQP takes over
+                pass
+            self.failed = True
+            self.name = self.fallback.name
+            new = True
+        return self.fallback.solve(P, q, A, lo, hi, nv, new, fresh)
+
+
+@functools.cache
+def piqp_available() -> bool:
+    """True if PIQP imports (it is then the default backend)."""
+    try:
+        import piqp  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _backend(solver: str) -> _QpBackend:
+    """A fresh backend for one candidate (``solver`` one of :data:`SOLVERS`)."""
+    if solver == "osqp" or not piqp_available():
+        return _OsqpBackend()
+    return _FallbackBackend(_PiqpBackend())
 
 
 class _Sqp:
@@ -542,7 +696,7 @@ class _Sqp:
         self.radius = opts.trust_region
         self.lam = np.zeros(self.K)  # multipliers of the epigraph rows (sum 1 once solved)
         self.solves = 0
-        self._solver: osqp.OSQP | None = None
+        self._backend = _backend(opts.solver)
         self._shape: tuple | None = None
         self.terms = self._terms(self.Q, self.tau)
         self.worst = float(self.terms.c.max())
@@ -837,23 +991,14 @@ class _Sqp:
         )
 
     def _solve(self, P, lin, A, lo, hi, signature: tuple, fresh: bool) -> NDArray | None:
-        """Solve; set OSQP up only when the pattern changes, else update its data in place."""
+        """Solve by the candidate's backend (set up again only when the pattern changes)."""
         self.solves += 1
-        if self._solver is None or signature != self._shape:
-            self._solver = osqp.OSQP()
-            self._solver.setup(P, lin, A, lo, hi, **_OSQP)
-            self._shape = signature
-        elif fresh:
-            self._solver.update(q=lin, l=lo, u=hi, Px=P.data, Ax=A.data)
-        else:  # a retry with a smaller trust region: only the bounds change, no refactoring
-            self._solver.update(l=lo, u=hi)
-        res = self._solver.solve(raise_error=False)
-        if res.info.status not in _USABLE or res.x is None:
+        new = signature != self._shape
+        self._shape = signature
+        got = self._backend.solve(P, lin, A, lo, hi, len(lin), new, fresh)
+        if got is None:
             return None
-        x = np.asarray(res.x)
-        if not np.all(np.isfinite(x)):
-            return None
-        self._duals = np.asarray(res.y)
+        x, self._duals = got
         return x
 
 
@@ -945,11 +1090,14 @@ def _reaches(problem: PathProblem, q: NDArray) -> bool:
 _POLISH = QpWeights(position=1.0, orientation=0.5, damping=1e-8, posture=0.0)
 
 
-def _polish_goal(problem: PathProblem, rows: NDArray, max_rows: int = 20) -> NDArray:
+def _polish_goal(
+    problem: PathProblem, rows: NDArray, max_rows: int = 20, row_iterations: int = 10
+) -> NDArray:
     """Drive the last row onto ``T_goal`` (a third of the tolerances) within its step box.
 
-    Up to 10 QP iterations move the last row inside the limits and within the step of the row
-    before it; if that does not reach, rows that converge on the goal are appended.
+    Up to ``row_iterations`` QP iterations move the last row inside the limits and within the
+    step of the row before it; if that does not reach, rows that converge on the goal are
+    appended, each of up to ``row_iterations`` iterations (the last allowed one of 10).
     """
     tol = (0.3 * problem.position_tolerance, 0.3 * problem.orientation_tolerance)
     rows = rows.copy()
@@ -961,7 +1109,7 @@ def _polish_goal(problem: PathProblem, rows: NDArray, max_rows: int = 20) -> NDA
         hi = np.minimum(problem.upper, anchor + problem.step)
         if extra == 0 and len(rows) == 1:
             lo, hi = q, q
-        for _ in range(10):
+        for _ in range(row_iterations if extra < max_rows else 10):
             T, J_s = problem.robot.kinematics(q)
             e = pose_error(T, problem.T_goal)
             if np.linalg.norm(e[:3]) <= tol[0] and np.linalg.norm(e[3:]) <= tol[1]:
