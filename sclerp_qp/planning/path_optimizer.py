@@ -62,9 +62,14 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import InvalidInputError
 from ..geometry.screw import ScrewMotion
 from ..geometry.se3 import point_jacobian, pose_error
-from ..geometry.so3 import left_jacobian_inverse, rotation_angle, rotation_vectors
+from ..geometry.so3 import (
+    left_jacobian_inverse,
+    pairwise_rotation_angles,
+    rotation_vectors,
+)
 from ..ik.qp import QpWeights, qp_step
 from ..robot.kinematic import Kinematic
+from ..robot.poe import batch_kinematics
 from .evaluate import combined_deviations, screw_deviation
 from .tracker import joint_line
 
@@ -352,9 +357,7 @@ def _distances(problem: PathProblem, rows: NDArray, samples: int) -> tuple[NDArr
     taus = np.linspace(0.0, 1.0, samples)
     path = problem.motion.at(taus)
     d = np.linalg.norm(path[None, :, :3, 3] - poses[:, None, :3, 3], axis=2)
-    d += ORIENTATION_WEIGHT * rotation_angle(
-        np.swapaxes(path[None, :, :3, :3], 2, 3) @ poses[:, None, :3, :3]
-    )
+    d += ORIENTATION_WEIGHT * pairwise_rotation_angles(poses[:, :3, :3], path[:, :3, :3])
     return taus, d
 
 
@@ -724,10 +727,7 @@ class _Sqp:
 
     def _terms(self, Q: NDArray, tau: NDArray) -> _Terms:
         K, n = Q.shape
-        T = np.empty((K, 4, 4))
-        J = np.empty((K, 6, n))
-        for k in range(K):
-            T[k], J[k] = self.problem.robot.kinematics(Q[k])
+        T, J = batch_kinematics(self.problem.robot, Q)
         Tt = self.problem.motion.at(tau)
         p, R = T[:, :3, 3], T[:, :3, :3]
         Rt = Tt[:, :3, :3]
@@ -1178,4 +1178,4 @@ def _honour(fn: RowConstraints, a: NDArray, b: NDArray, depth: int) -> NDArray |
 
 
 def _poses(robot: Kinematic, rows: NDArray) -> NDArray:
-    return np.stack([robot.kinematics(q)[0] for q in rows])
+    return batch_kinematics(robot, rows)[0]
