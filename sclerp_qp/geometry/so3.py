@@ -63,7 +63,8 @@ def pairwise_rotation_angles(R_a: NDArray, R_b: NDArray) -> NDArray:
     The formula of :func:`rotation_angle` without forming the N_a x N_b products: with ``a_k``
     and ``b_k`` the k-th rows of ``R_a[i]`` and ``R_b[j]``, ``tr(R_a^T R_b) = sum_k a_k . b_k``
     and ``vee(A - A^T) = sum_k b_k x a_k`` for ``A = R_a^T R_b``; both are linear in ``R_b``'s
-    entries, so two matrix products give them for all pairs.
+    entries, so two sums of products give them for all pairs (``einsum``, not BLAS: the result
+    does not depend on BLAS's thread count, so a plan's figures are the same in any worker).
 
     Args:
         R_a: Rotation matrices (N_a, 3, 3).
@@ -71,7 +72,7 @@ def pairwise_rotation_angles(R_a: NDArray, R_b: NDArray) -> NDArray:
     """
     R_a = np.asarray(R_a, dtype=float).reshape(-1, 3, 3)
     b = np.asarray(R_b, dtype=float).reshape(-1, 9)
-    tr = R_a.reshape(-1, 9) @ b.T
+    tr = np.einsum("ik,jk->ij", R_a.reshape(-1, 9), b)
     # skew[i, j, c] = sum_{k, l} R_b[j, k, l] * hat(a_k)[l, c]
     x, y, z = R_a[..., 0], R_a[..., 1], R_a[..., 2]  # each (N_a, 3): component of row k
     zero = np.zeros_like(x)
@@ -79,7 +80,7 @@ def pairwise_rotation_angles(R_a: NDArray, R_b: NDArray) -> NDArray:
         [np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1), np.stack([-y, x, zero], -1)],
         axis=2,
     ).reshape(-1, 9, 3)
-    skew = (b @ hats.transpose(1, 0, 2).reshape(9, -1)).reshape(len(b), -1, 3)
+    skew = np.einsum("jk,ikc->jic", b, hats)  # (N_b, N_a, 3)
     return np.arctan2(0.5 * np.linalg.norm(skew, axis=2).T, 0.5 * (tr - 1.0))
 
 
