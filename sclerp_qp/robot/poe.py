@@ -35,7 +35,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from ..geometry.so3 import cross
+from ..geometry.so3 import cross, hat
 
 if TYPE_CHECKING:
     from .kinematic import Kinematic
@@ -49,10 +49,6 @@ CHECKS = 4
 
 _CACHE = "_poe_chain"
 _NONE = object()
-
-
-def _hat(w: NDArray) -> NDArray:
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
 @dataclass(frozen=True)
@@ -84,7 +80,7 @@ class PoeChain:
         for k, i in enumerate(self.order):
             if self.revolute[i]:
                 w, p = self.screws[i, 3:], self.points[i]
-                K = _hat(w)
+                K = hat(w)
                 K2 = K @ K
                 basis[k, 0, :9] = (np.eye(3) + K2).ravel()
                 basis[k, 1, :9] = K.ravel()
