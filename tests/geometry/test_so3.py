@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import mink
 import numpy as np
 
+import sclerp_qp
 from sclerp_qp.geometry.so3 import (
     hat,
     left_jacobian_inverse,
@@ -44,6 +50,36 @@ def test_pairwise_rotation_angles_equal_the_angle_of_each_product():
     np.testing.assert_allclose(got, expected, atol=1e-12)
     assert got[4, 0] < 1e-12  # the same rotation, exactly, near 0 and near pi
     assert abs(got[5, 1] - (np.pi - 1e-9)) < 1e-12
+
+
+_ANGLES_IN_A_PROCESS = """
+import hashlib, mink, numpy as np
+from sclerp_qp.geometry.screw import ScrewMotion
+from sclerp_qp.geometry.so3 import pairwise_rotation_angles
+rng = np.random.default_rng(3)
+R = np.array([mink.SO3.exp(phi).as_matrix() for phi in rng.normal(size=(1301, 3))])
+T_goal = mink.SE3.exp(np.array([0.3, -1.2, 0.8, 0.2, 0.1, -0.4])).as_matrix()
+motion = ScrewMotion.between(np.eye(4), T_goal)
+for value in (pairwise_rotation_angles(R[:300], R[300:]), motion.at(np.linspace(0, 1, 20001))):
+    print(hashlib.sha256(value.tobytes()).hexdigest())
+"""
+
+
+def _digests_with_blas_threads(threads: int) -> str:
+    env = {**os.environ, "OMP_NUM_THREADS": str(threads), "OPENBLAS_NUM_THREADS": str(threads)}
+    env["PYTHONPATH"] = os.pathsep.join([str(Path(sclerp_qp.__file__).parents[1]), *sys.path])
+    run = subprocess.run(
+        [sys.executable, "-c", _ANGLES_IN_A_PROCESS], env=env, capture_output=True, text=True
+    )
+    assert run.returncode == 0, run.stderr
+    return run.stdout
+
+
+def test_reported_angles_do_not_depend_on_the_blas_thread_count():
+    # Ray's actors run with one BLAS thread. pairwise_rotation_angles by BLAS matrix products
+    # gave other last digits with one thread than with two (300 x 1001 pairs), so a plan's
+    # reported deviation differed between Ray and a serial run.
+    assert _digests_with_blas_threads(1) == _digests_with_blas_threads(2)
 
 
 def test_left_jacobian_inverse_inverts_the_left_jacobian():
