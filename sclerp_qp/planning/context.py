@@ -15,6 +15,7 @@ from ..ik.multistart import GoalSearch
 from ..ik.row_qp import RowQP
 from ..ik.weights import QpWeights
 from ..robot.kinematic import Kinematic
+from .continuation import BranchExit
 from .options import PlanOptions
 from .reach import ForcedDeviation
 from .result import Repair
@@ -175,5 +176,6 @@ class Outcome:
     note: str = ""
     search: GoalSearch | None = None
     forced: ForcedDeviation | None = None
+    branch_exit: BranchExit | None = None
     exhausted: bool = False
     diverged: bool = False

@@ -33,6 +33,7 @@ from ..robot.kinematic import Kinematic
 from ..robot.obstacles import check_obstacles
 from ..robot.poe import batch_kinematics
 from .context import PLAN_BUDGET, BudgetExhausted, Outcome, PlanContext
+from .continuation import screw_branch_exit
 from .evaluate import combined_screw_deviation, evaluate_path
 from .options import PlanOptions, Progress
 from .pinv import plan_pinv
@@ -250,15 +251,17 @@ def _repair(
         note += "; no repair reached the goal"
         return Outcome(first.rows, iterations, note=note, exhausted=first.exhausted)
     best_note = _joined(note, best.note) if best.note else ""
-    forced = None
+    forced = exit_ = None
     if best_deviation > on_screw:
         motion = ScrewMotion.between(T_start, T_goal)
         rng = np.random.default_rng(opts.seed)
         tol = (opts.position_tolerance, opts.orientation_tolerance)
         forced = screw_reach(ctx.robot, motion, np.array(best.rows), rng, *tol, opts.solver)
-        if forced is not None:
-            best_note = _joined(best_note, forced.sentence()) if best_note else forced.sentence()
-    return Outcome(best.rows, iterations, best.repair, best_note, forced=forced)
+        exit_ = screw_branch_exit(ctx.robot, motion, q0, ctx.bounds.lower, ctx.bounds.upper)
+        for found in (forced, exit_):
+            if found is not None:
+                best_note = _joined(best_note, found.sentence()) if best_note else found.sentence()
+    return Outcome(best.rows, iterations, best.repair, best_note, forced=forced, branch_exit=exit_)
 
 
 def _deviation(ctx: PlanContext, candidate: Candidate, T_start: NDArray, T_goal: NDArray) -> float:
@@ -343,6 +346,7 @@ def _result(
         min_clearance=None if clear is None else clear.minimum.distance,
         closest_pair=None if clear is None else clear.minimum[1:],
         screw_leaves_reach=out.forced,
+        screw_branch_exit=out.branch_exit,
     )
 
 

@@ -8,6 +8,7 @@ from enum import Enum
 import numpy as np
 from numpy.typing import NDArray
 
+from .continuation import BranchExit
 from .reach import ForcedDeviation
 
 
@@ -129,6 +130,12 @@ class PlanResult:
             :class:`~sclerp_qp.planning.reach.ForcedDeviation`); None when the path stays on
             the screw, or when every sampled pose of the screw was reached (the deviation is
             then the planner's, not forced by the limits).
+        screw_branch_exit: Where a repaired path leaves the screw of an arm without redundancy
+            for the motion: the tau at which the only path that follows the screw from
+            ``q_start`` takes a joint past its limit (a
+            :class:`~sclerp_qp.planning.continuation.BranchExit`), so that every path inside the
+            limits must leave the screw, even where each pose is reachable on its own; None
+            when not shown (a redundant arm, a singularity on the way) or not needed.
     """
 
     q: NDArray[np.float64]
@@ -152,6 +159,7 @@ class PlanResult:
     min_clearance: float | None = None
     closest_pair: tuple[str, str] | None = None
     screw_leaves_reach: ForcedDeviation | None = None
+    screw_branch_exit: BranchExit | None = None
 
     @property
     def q_final(self) -> NDArray[np.float64]:
