@@ -87,3 +87,19 @@ def test_quick_run_writes_both_files_with_every_column(tmp_path, monkeypatch) ->
 def test_zero_cases_is_refused() -> None:
     with pytest.raises(InvalidInputError, match="cases must be >= 1"):
         bench.run(cases=0)
+
+
+def test_forced_table_lists_a_branch_exit_and_keeps_it_out_of_the_rest() -> None:
+    robot = robots.ur5e()
+    cases = bench.make_cases(robot, "ur5e", "global", 12)
+    run = bench._planner("qp", "daqp")
+    jobs, outcomes = [], []
+    for case in (cases[11], cases[0]):  # repaired with a branch exit; on the screw
+        result = bench.score(robot, case, run(robot, case.q_start, case.T_goal))
+        jobs.append(bench._Job(case, False))
+        outcomes.append({"qp (daqp)": result})
+    assert outcomes[0]["qp (daqp)"].deviation_combined > 0.1
+    text = "\n".join(bench.forced_lines(jobs, outcomes))
+    assert "| ur5e | global | 11 | — | — | 0.66, shoulder_lift |" in text
+    assert "| ur5e | global | 2 | 0 | 1 | 1 |" in text
+    assert "| ur5e | global | 0 |" not in text  # case 0 stays on the screw

@@ -137,6 +137,7 @@ class CaseResult:
             0.1 m/rad orientation at the jointly nearest point (m-eq).
         repair: The planner's repair (``"none"`` for the stock loop and pinv).
         forced: ``(tau_from, tau_to, distance m-eq)`` of ``res.screw_leaves_reach``, or None.
+        branch_exit: ``(tau, joint name)`` of ``res.screw_branch_exit``, or None.
     """
 
     success: bool
@@ -154,6 +155,7 @@ class CaseResult:
     deviation_combined: float = float("nan")
     repair: str = "none"
     forced: tuple[float, float, float] | None = None
+    branch_exit: tuple[float, str] | None = None
 
     @property
     def false_claim(self) -> bool:
@@ -219,6 +221,7 @@ class Run(NamedTuple):
         seconds: Wall-clock time of the call.
         repair: The repair the planner used.
         forced: ``res.screw_leaves_reach`` as ``(tau_from, tau_to, distance)``, or None.
+        branch_exit: ``res.screw_branch_exit`` as ``(tau, joint name)``, or None.
     """
 
     rows: NDArray
@@ -227,6 +230,7 @@ class Run(NamedTuple):
     seconds: float
     repair: str = "none"
     forced: tuple[float, float, float] | None = None
+    branch_exit: tuple[float, str] | None = None
 
 
 Runner = Callable[[Robot, NDArray, NDArray], Run]
@@ -240,7 +244,11 @@ def _planner(method: str, solver: str, **options: object) -> Runner:
         seconds = time.perf_counter() - t0
         f = res.screw_leaves_reach
         forced = None if f is None else (*f.tau_range, f.distance)
-        return Run(res.q, bool(res.success), str(res.status), seconds, str(res.repair), forced)
+        e = res.screw_branch_exit
+        exit_ = None if e is None else (e.tau, e.name)
+        return Run(
+            res.q, bool(res.success), str(res.status), seconds, str(res.repair), forced, exit_
+        )
 
     return run
 
@@ -309,6 +317,7 @@ def score(robot: Robot, case: Case, run: Run) -> CaseResult:
         deviation_combined=combined_screw_deviation(m.poses, T_start, case.T_goal),
         repair=run.repair,
         forced=run.forced,
+        branch_exit=run.branch_exit,
     )
 
 
@@ -699,32 +708,89 @@ def repair_lines(jobs: Sequence[_Job], outcomes: Sequence[dict[str, CaseResult]]
 
 
 def forced_lines(jobs: Sequence[_Job], outcomes: Sequence[dict[str, CaseResult]]) -> list[str]:
-    """The qp (daqp) cases whose screw leaves the poses reachable inside the limits."""
-    columns = ("arm", "set", "case", "tau range", "forced (mm-eq)", "path's comb. dev. (mm-eq)")
+    """The qp (daqp) cases whose deviation is shown forced, and the deviation of the others."""
+    columns = (
+        "arm",
+        "set",
+        "case",
+        "unreached tau range",
+        "forced (mm-eq)",
+        "branch exit (tau, joint)",
+        "path's comb. dev. (mm-eq)",
+    )
     table = []
     for job, outcome in zip(jobs, outcomes, strict=True):
         r = outcome.get("qp (daqp)")
-        if r is None or r.forced is None:
+        if r is None or (r.forced is None and r.branch_exit is None):
             continue
-        a, b, distance = r.forced
+        reach = ["—", "—"]
+        if r.forced is not None:
+            a, b, distance = r.forced
+            reach = [f"{a:.2f}–{b:.2f}", f"{distance * 1e3:.1f}"]
+        exit_ = "—" if r.branch_exit is None else f"{r.branch_exit[0]:.2f}, {r.branch_exit[1]}"
         table.append(
             [
                 job.case.arm,
                 job.case.set,
                 str(job.case.index),
-                f"{a:.2f}–{b:.2f}",
-                f"{distance * 1e3:.1f}",
+                *reach,
+                exit_,
                 f"{r.deviation_combined * 1e3:.1f}",
             ]
         )
-    text = _table.markdown_table(columns, table, text_columns=4) if table else "(none)"
+    text = _table.markdown_table(columns, table, text_columns=6) if table else "(none)"
     return [
         "## Forced deviation (qp (daqp))",
         "",
-        "Cases where no configuration inside the limits was found reaching part of the screw "
-        "(`res.screw_leaves_reach`): that part of the deviation is forced by the limits.",
+        "Cases whose deviation is shown forced by the limits. *unreached*: no configuration inside "
+        "the limits was found reaching that stretch of the screw (`res.screw_leaves_reach`; "
+        "*forced* is the distance of the closest pose found). *branch exit*: the arm has no "
+        "redundancy for the motion and the only path along the screw from q_start takes that "
+        "joint past its limit there (`res.screw_branch_exit`), so every path inside the limits "
+        "leaves the screw, how far not shown.",
         "",
         *text.splitlines(),
+        "",
+        *_unforced_lines(jobs, outcomes),
+    ]
+
+
+def _unforced_lines(jobs: Sequence[_Job], outcomes: Sequence[dict[str, CaseResult]]) -> list[str]:
+    """Per arm and set, how many cases are shown forced and the deviation of the others."""
+    groups: dict[tuple[str, str], list[CaseResult]] = {}
+    for job, outcome in zip(jobs, outcomes, strict=True):
+        r = outcome.get("qp (daqp)")
+        if r is not None:
+            groups.setdefault((job.case.arm, job.case.set), []).append(r)
+    table = []
+    for (arm, case_set), results in groups.items():
+        reach = sum(r.forced is not None for r in results)
+        exits = sum(r.branch_exit is not None and r.forced is None for r in results)
+        rest = [r for r in results if r.forced is None and r.branch_exit is None]
+        dev = np.array([r.deviation_position for r in rest]) * 1e3
+        comb = np.array([r.deviation_combined for r in rest]) * 1e3
+        figures = (
+            [f"{np.median(dev):.3g}", f"{np.percentile(dev, 90):.3g}", f"{np.median(comb):.3g}"]
+            if rest
+            else ["—"] * 3
+        )
+        table.append([arm, case_set, str(len(results)), str(reach), str(exits), str(len(rest))])
+        table[-1] += figures
+    columns = (
+        "arm",
+        "set",
+        "cases",
+        "unreached",
+        "branch exit only",
+        "not shown forced",
+        "their dev. median (mm)",
+        "their dev. p90 (mm)",
+        "their comb. median (mm-eq)",
+    )
+    return [
+        "Cases shown forced per arm and set, and the deviation of the cases not shown forced:",
+        "",
+        *_table.markdown_table(columns, table, text_columns=2).splitlines(),
     ]
 
 
