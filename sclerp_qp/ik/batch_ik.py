@@ -90,6 +90,7 @@ def batch_ik(
     patience: int = 10,
     groups: NDArray | None = None,
     closest: bool | NDArray = False,
+    recheck: bool = True,
 ) -> BatchIkResult:
     """Solve ``T_world_ee(q_b) = T_goals[b]`` from ``starts[b]`` inside the limits, for every b.
 
@@ -110,9 +111,13 @@ def batch_ik(
             ``diag(1/|dp|, 0.1/|ω|)`` (iteratively reweighted least squares, whose fixed points
             are the distance's stationary points in the box). For goals outside the reach, to
             find the closest pose.
+        recheck: Recompute the returned errors by ``robot.kinematics`` (one MuJoCo call a
+            problem); False: by the chain, in one batch (equal to MuJoCo's to
+            :data:`~sclerp_qp.robot.poe.CHECK_TOLERANCE`), for callers that only rank starts.
 
     Returns:
-        The best iterate of each problem, with errors recomputed by ``robot.kinematics``.
+        The best iterate of each problem, with errors recomputed by ``robot.kinematics`` (or
+        the chain, without ``recheck``).
     """
     lower, upper = np.asarray(robot.lower, float), np.asarray(robot.upper, float)
     Q = np.clip(np.array(starts, dtype=float), lower, upper)
@@ -173,6 +178,8 @@ def batch_ik(
         active = active[keep & (np.abs(dq).max(axis=1) >= 1e-12)]
         if active.size == 0:
             break
+    if not recheck:
+        return _errors(chain.fk(best_q), T_goals, best_q)
     return _recheck(robot, T_goals, best_q)
 
 
@@ -213,7 +220,11 @@ def _box_step(J: NDArray, e: NDArray, W2: NDArray, lb: NDArray, ub: NDArray) -> 
 
 def _recheck(robot: Kinematic, T_goals: NDArray, Q: NDArray) -> BatchIkResult:
     """The errors of ``Q`` recomputed by the robot's own (MuJoCo) kinematics."""
-    T = np.array([robot.kinematics(q)[0] for q in Q])
+    return _errors(np.array([robot.kinematics(q)[0] for q in Q]), T_goals, Q)
+
+
+def _errors(T: NDArray, T_goals: NDArray, Q: NDArray) -> BatchIkResult:
+    """The errors of the poses ``T`` (B, 4, 4) of ``Q`` from ``T_goals``."""
     position = np.linalg.norm(T[:, :3, 3] - T_goals[:, :3, 3], axis=1)
     orientation = rotation_angle(np.swapaxes(T[:, :3, :3], 1, 2) @ T_goals[:, :3, :3])
     return BatchIkResult(Q, position, orientation)

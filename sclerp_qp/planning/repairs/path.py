@@ -7,6 +7,7 @@ from typing import ClassVar
 import numpy as np
 
 from ...geometry.screw import ScrewMotion
+from ..branch_graph import branch_path
 from ..path_optimizer import PathProblem, initial_paths, optimize_path
 from ..result import Repair
 from ..tracker import track
@@ -17,7 +18,8 @@ class PathRepair:
     """Optimise all rows at once toward the screw (:mod:`sclerp_qp.planning.path_optimizer`).
 
     Starts: the blocked tracker's rows continued to a goal configuration, joint lines to the goal
-    configurations, the screw tracked backwards from each, halves that meet, and every path an
+    configurations, the screw tracked backwards from each, halves that meet, the branch graph's
+    path (:mod:`sclerp_qp.planning.branch_graph`; without extra rows) and every path an
     earlier repair reached (so the result is never farther from the screw than theirs). Rows
     keep the joint limits, the step bound and the row QP's extra limits (user limits, obstacle
     clearance) exactly.
@@ -48,6 +50,11 @@ class PathRepair:
             lambda q, T_from, T_to: track(ctx, q, T_from, T_to).rows,
         )
         starts += [np.array(c.rows) for c in problem.tried]
+        if not ctx.guarded:  # the graph ignores extra rows (obstacles, user limits)
+            rng = np.random.default_rng(opts.seed)
+            branch = branch_path(path, problem.q_start, [g.q for g in problem.goals], rng)
+            if branch is not None:
+                starts.append(branch)
         best = optimize_path(path, problem.q_start, starts)
         if best is None or not best.reached:
             solves = 0 if best is None else best.qp_solves

@@ -1,0 +1,249 @@
+r"""The branch graph: a starting path on the IK branch that stays nearest the screw all the way.
+
+The whole-path optimiser (:mod:`sclerp_qp.planning.path_optimizer`) refines its starting paths
+locally; where the on-screw path lies on another IK branch (or another sheet of the goal's
+self-motion) than any of them, it ends far from the screw although every screw pose is
+reachable inside the limits. This module samples the branches and picks the best-connected one.
+
+The screw is sampled at ``L + 1`` layers ``tau_k = k / L``. At each layer the batched IK inside
+the limits (:func:`~sclerp_qp.ik.batch_ik.batch_ik` on the chain's product of exponentials)
+solves ``T(tau_k)`` from random configurations inside the limits, the start and the goal
+configurations, then once more in a forward and a backward sweep from every node of the layer
+before (after): continuation, which follows each branch across the layers. The nodes ``V_k`` of a
+layer are its distinct solutions (two within :data:`DISTINCT` of a row's step bound on every
+joint are one), each with its error
+
+.. math::
+
+    e(v) = |p(q_v) - p(\tau_k)| + 0.1 \, \angle(R(\tau_k)^T R(q_v)) \quad (\text{m-eq}),
+
+nonzero where the pose is not reached inside the limits (the closest attempt is kept: the forced
+part). Layer 0 is ``q_start`` alone; the last layer holds the configurations reaching ``T_goal``.
+An edge joins ``a`` in ``V_{k-1}`` and ``b`` in ``V_k`` when the joint line between them fits the
+rows the optimiser has for that stretch, ``max_i |q_{b,i} - q_{a,i}| / step_i <= SLACK K / L``
+(``K`` the optimiser's waypoints); it carries the error ``e(a, b)`` of the line's midpoint from
+``T((tau_{k-1} + tau_k) / 2)`` and the travel ``d(a, b) = max_i |q_{b,i} - q_{a,i}| / step_i``.
+The path chosen minimises the largest error over its nodes and edges first (a bottleneck path:
+the connectivity-aware forced deviation of the sampled graph),
+
+.. math::
+
+    B^* = \min_{v_0 \dots v_L} \max_k \max(e(v_k), e(v_{k-1}, v_k)),
+
+by the layered recursion ``V(b) = max(e(b), min_a max(V(a), e(a, b)))``, then the least travel
+``sum_k d(v_{k-1}, v_k)`` among the paths within ``B^*`` (a shortest path on the nodes and edges
+whose errors are at most ``max(B^*, on-screw tolerance)``). Its rows are joint lines between
+consecutive nodes at the step bound, from ``q_start`` exactly: inside the limits, within the
+step bound, ending at a configuration that reaches ``T_goal``.
+
+Everything is batched: one IK batch for the first round, one per sweep step (the forward and the
+backward sweep together), one forward kinematics batch for all edge midpoints. A robot without a
+product-of-exponentials chain gets no branch path.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..geometry.so3 import pairwise_rotation_angles
+from ..ik.batch_ik import batch_ik
+from ..robot.poe import PoeChain, poe_chain
+from .path_optimizer import ORIENTATION_WEIGHT, PathProblem, _joint_line
+
+LAYERS = 21
+"""Sampled screw poses, tau = 0, 1/20, ..., 1."""
+
+DRAWS = 6
+"""Random starts inside the limits per layer in the first round."""
+
+FIRST, SWEEP = (30, 10), (8, 3)
+"""IK iteration budget and patience of the first round and of each sweep step (continuation from
+a close configuration converges in a few; a blocked one stalls at once)."""
+
+NODES = 12
+"""Most nodes kept per layer (the smallest errors first)."""
+
+DISTINCT = 0.5
+"""Two solutions closer than this many step bounds on every joint are one node."""
+
+SLACK, WAYPOINTS = 5.0, 100
+"""An edge may move ``SLACK`` times the rows the optimiser gives a stretch of the screw on
+average, ``WAYPOINTS / (LAYERS - 1)`` (its waypoints,
+:class:`~sclerp_qp.planning.path_optimizer.OptimizerOptions`); generous, because the optimiser
+spaces its rows by joint travel, not by tau (near a singularity a short stretch of the screw
+takes a long joint motion: the SCARA's elbow near full stretch, measured 8.4 steps in 1/30)."""
+
+FRACTIONS = np.arange(1, 8) / 8.0
+"""Points of an edge's joint line whose distance from the screw is its error."""
+
+SCREW_SAMPLES = 5
+"""Poses of an interval's stretch of the screw a point's distance is taken to (the nearest)."""
+
+
+def branch_path(
+    problem: PathProblem,
+    q_start: NDArray,
+    q_goals: list[NDArray] | NDArray,
+    rng: np.random.Generator,
+    layers: int = LAYERS,
+    draws: int = DRAWS,
+) -> NDArray | None:
+    """The branch graph's starting path (N, n) from ``q_start`` to a configuration at ``T_goal``.
+
+    Args:
+        problem: The path problem (screw, limits, step bound, tolerances).
+        q_start: The start configuration, ``rows[0]`` exactly.
+        q_goals: Goal configurations inside the limits (nodes of the last layer).
+        rng: Random starts.
+        layers: Sampled screw poses (>= 2).
+        draws: Random starts per layer.
+
+    Returns:
+        The rows, or None when the robot has no PoE chain or no path joins the layers.
+    """
+    chain = poe_chain(problem.robot)
+    if chain is None or layers < 2:
+        return None
+    q_start = np.asarray(q_start, dtype=float)
+    lo, hi, step = problem.lower, problem.upper, problem.step
+    taus = np.linspace(0.0, 1.0, layers)
+    targets = problem.motion.at(taus)
+    tol = (problem.position_tolerance, problem.orientation_tolerance)
+    goals = np.clip(np.asarray(q_goals, dtype=float).reshape(-1, q_start.size), lo, hi)
+    last = layers - 1
+    on_screw = 2.0 * (tol[0] + ORIENTATION_WEIGHT * tol[1])
+
+    def solve(index: NDArray, starts: NDArray, budget: tuple[int, int]) -> tuple[NDArray, NDArray]:
+        res = batch_ik(
+            problem.robot,
+            chain,
+            targets[index],
+            starts,
+            0.1 * tol[0],
+            0.1 * tol[1],
+            max_iterations=budget[0],
+            patience=budget[1],
+            recheck=False,
+        )
+        err = res.position_error + ORIENTATION_WEIGHT * res.orientation_error
+        # the last layer keeps only the configurations that reach the goal
+        err = np.where((index == last) & ~res.reaches(*tol), np.inf, err)
+        return np.clip(res.q, lo, hi), err
+
+    nodes: list[tuple[NDArray, NDArray]] = [(q_start[None], np.zeros(1))]
+    nodes += [(np.empty((0, q_start.size)), np.empty(0)) for _ in range(last)]
+    nodes[last] = (goals, np.zeros(len(goals)))
+
+    def merge(index: NDArray, q: NDArray, err: NDArray) -> None:
+        for k in np.unique(index):
+            mine = index == k
+            Q = np.vstack([nodes[k][0], q[mine]])
+            E = np.concatenate([nodes[k][1], err[mine]])
+            nodes[k] = _distinct(Q, E, step)
+
+    # first round: every inner and the last layer from random draws, the start and the goals;
+    # a layer keeps its solutions and its closest attempt (random starts stuck at a limit are
+    # no branch)
+    seeds = np.vstack([q_start[None], goals])
+    per = draws + len(seeds)
+    index = np.repeat(np.arange(1, layers), per)
+    starts = np.concatenate(
+        [np.vstack([rng.uniform(lo, hi, (draws, q_start.size)), seeds]) for _ in range(last)]
+    )
+    q, err = solve(index, starts, FIRST)
+    by_layer = err.reshape(last, per)
+    closest = np.zeros_like(by_layer, dtype=bool)
+    closest[np.arange(last), np.argmin(by_layer, axis=1)] = True
+    keep = (err <= on_screw) | closest.ravel()
+    merge(index[keep], q[keep], err[keep])
+    # sweeps: each layer from every node of the one before (forward) and after (backward)
+    for s in range(1, layers):
+        fwd, bwd = s, last - s
+        jobs = [(fwd, nodes[fwd - 1][0])]
+        if bwd >= 1:
+            jobs.append((bwd, nodes[bwd + 1][0]))
+        index = np.concatenate([np.full(len(q), k) for k, q in jobs])
+        if index.size:
+            merge(index, *solve(index, np.vstack([q for _, q in jobs]), SWEEP))
+    path = _best_path(problem, chain, nodes, taus, tol, SLACK * WAYPOINTS / last)
+    if path is None:  # the layers join only by a longer move: judged by its points alone
+        path = _best_path(problem, chain, nodes, taus, tol, np.inf)
+    return path
+
+
+def _distinct(Q: NDArray, E: NDArray, step: NDArray) -> tuple[NDArray, NDArray]:
+    """The :data:`NODES` distinct configurations of smallest error (finite ones only)."""
+    keep: list[int] = []
+    for i in np.argsort(E, kind="stable"):
+        if not np.isfinite(E[i]) or len(keep) == NODES:
+            break
+        if not keep or np.min(np.max(np.abs(Q[keep] - Q[i]) / step, axis=1)) > DISTINCT:
+            keep.append(int(i))
+    return Q[keep], E[keep]
+
+
+def _best_path(
+    problem: PathProblem,
+    chain: PoeChain,
+    nodes: list[tuple[NDArray, NDArray]],
+    taus: NDArray,
+    tol: tuple[float, float],
+    budget: float,
+) -> NDArray | None:
+    """The bottleneck path through the layers over the edges within ``budget`` steps, least
+    travel among ties, as rows; None if no such path joins the layers."""
+    step, L = problem.step, len(nodes) - 1
+    # every edge's travel, and its line's points at FRACTIONS, for all intervals at once
+    travel, points = [], []
+    for k in range(1, L + 1):
+        A, Bq = nodes[k - 1][0], nodes[k][0]
+        d = np.max(np.abs(Bq[None] - A[:, None]) / step, axis=2)  # (|V_k-1|, |V_k|)
+        travel.append(np.where(d <= budget, d, np.inf))
+        line = A[None, :, None] + FRACTIONS[:, None, None, None] * (
+            Bq[None, None] - A[None, :, None]
+        )
+        points.append(line.reshape(-1, A.shape[1]))
+    T_all = chain.fk(np.vstack(points))
+    edge, offset = [], 0
+    for k in range(L):
+        shape = travel[k].shape
+        count = len(FRACTIONS) * shape[0] * shape[1]
+        T_q = T_all[offset : offset + count]
+        offset += count
+        T_s = problem.motion.at(np.linspace(taus[k], taus[k + 1], SCREW_SAMPLES))
+        d = np.linalg.norm(T_q[:, None, :3, 3] - T_s[None, :, :3, 3], axis=2)
+        d += ORIENTATION_WEIGHT * pairwise_rotation_angles(T_q[:, :3, :3], T_s[:, :3, :3])
+        # each point's distance to the interval's stretch of the screw; the edge's worst point
+        edge.append(d.min(axis=1).reshape(len(FRACTIONS), *shape).max(axis=0))
+    # bottleneck: V(b) = max(e(b), min_a max(V(a), e(a, b))) over the feasible edges
+    value = nodes[0][1]
+    for k in range(1, L + 1):
+        through = np.maximum(value[:, None], edge[k - 1])
+        through = np.where(np.isfinite(travel[k - 1]), through, np.inf)
+        value = np.maximum(nodes[k][1], through.min(axis=0, initial=np.inf))
+    best = float(value.min(initial=np.inf))
+    if not np.isfinite(best):
+        return None
+    # least travel over the nodes and edges within the bottleneck (or the on-screw tolerance)
+    limit = max(best, 2.0 * (tol[0] + ORIENTATION_WEIGHT * tol[1])) * (1.0 + 1e-9)
+    cost = np.where(nodes[0][1] <= limit, 0.0, np.inf)
+    choice = []
+    for k in range(1, L + 1):
+        ok = (edge[k - 1] <= limit) & (nodes[k][1] <= limit)[None]
+        total = np.where(ok, cost[:, None] + travel[k - 1], np.inf)
+        choice.append(np.argmin(total, axis=0))
+        cost = total.min(axis=0, initial=np.inf)
+    if not np.isfinite(cost.min(initial=np.inf)):
+        return None
+    picks = [int(np.argmin(cost))]
+    for k in range(L, 0, -1):
+        picks.append(int(choice[k - 1][picks[-1]]))
+    picks.reverse()
+    configs = [nodes[k][0][i] for k, i in enumerate(picks)]
+    rows = [configs[0][None]]
+    for a, b in itertools.pairwise(configs):
+        rows.append(_joint_line(a, b, step)[1:])
+    return np.vstack(rows)
