@@ -53,17 +53,18 @@ from ..ik.batch_ik import batch_ik
 from ..robot.poe import PoeChain, poe_chain
 from .path_optimizer import ORIENTATION_WEIGHT, PathProblem, _joint_line
 
-LAYERS = 21
-"""Sampled screw poses, tau = 0, 1/20, ..., 1."""
+LAYERS = 17
+"""Sampled screw poses, tau = 0, 1/16, ..., 1 (13 lost the SCARA's case 28, 21 and 31 found
+the same paths at 1.5 and 3 times the time; measured)."""
 
 DRAWS = 6
 """Random starts inside the limits per layer in the first round."""
 
-FIRST, SWEEP = (30, 10), (8, 3)
+FIRST, SWEEP = (30, 10), (6, 2)
 """IK iteration budget and patience of the first round and of each sweep step (continuation from
 a close configuration converges in a few; a blocked one stalls at once)."""
 
-NODES = 12
+NODES = 8
 """Most nodes kept per layer (the smallest errors first)."""
 
 DISTINCT = 0.5
@@ -168,10 +169,16 @@ def branch_path(
         index = np.concatenate([np.full(len(q), k) for k, q in jobs])
         if index.size:
             merge(index, *solve(index, np.vstack([q for _, q in jobs]), SWEEP))
-    path = _best_path(problem, chain, nodes, taus, tol, SLACK * WAYPOINTS / last)
+    travel, edge = _edges(problem, chain, nodes, taus)
+    path = _best_path(nodes, travel, edge, SLACK * WAYPOINTS / last, on_screw)
     if path is None:  # the layers join only by a longer move: judged by its points alone
-        path = _best_path(problem, chain, nodes, taus, tol, np.inf)
-    return path
+        path = _best_path(nodes, travel, edge, np.inf, on_screw)
+    if path is None:
+        return None
+    rows = [path[0][None]]
+    for a, b in itertools.pairwise(path):
+        rows.append(_joint_line(a, b, step)[1:])
+    return np.vstack(rows)
 
 
 def _distinct(Q: NDArray, E: NDArray, step: NDArray) -> tuple[NDArray, NDArray]:
@@ -185,23 +192,20 @@ def _distinct(Q: NDArray, E: NDArray, step: NDArray) -> tuple[NDArray, NDArray]:
     return Q[keep], E[keep]
 
 
-def _best_path(
+def _edges(
     problem: PathProblem,
     chain: PoeChain,
     nodes: list[tuple[NDArray, NDArray]],
     taus: NDArray,
-    tol: tuple[float, float],
-    budget: float,
-) -> NDArray | None:
-    """The bottleneck path through the layers over the edges within ``budget`` steps, least
-    travel among ties, as rows; None if no such path joins the layers."""
+) -> tuple[list[NDArray], list[NDArray]]:
+    """Per interval k, every edge's travel ``d(a, b)`` (steps) and error ``e(a, b)`` (m-eq), both
+    (|V_k|, |V_k+1|): the worst of its joint line's points at :data:`FRACTIONS`, each at its
+    nearest of :data:`SCREW_SAMPLES` poses of the interval's stretch of the screw."""
     step, L = problem.step, len(nodes) - 1
-    # every edge's travel, and its line's points at FRACTIONS, for all intervals at once
     travel, points = [], []
     for k in range(1, L + 1):
         A, Bq = nodes[k - 1][0], nodes[k][0]
-        d = np.max(np.abs(Bq[None] - A[:, None]) / step, axis=2)  # (|V_k-1|, |V_k|)
-        travel.append(np.where(d <= budget, d, np.inf))
+        travel.append(np.max(np.abs(Bq[None] - A[:, None]) / step, axis=2))
         line = A[None, :, None] + FRACTIONS[:, None, None, None] * (
             Bq[None, None] - A[None, :, None]
         )
@@ -216,8 +220,21 @@ def _best_path(
         T_s = problem.motion.at(np.linspace(taus[k], taus[k + 1], SCREW_SAMPLES))
         d = np.linalg.norm(T_q[:, None, :3, 3] - T_s[None, :, :3, 3], axis=2)
         d += ORIENTATION_WEIGHT * pairwise_rotation_angles(T_q[:, :3, :3], T_s[:, :3, :3])
-        # each point's distance to the interval's stretch of the screw; the edge's worst point
         edge.append(d.min(axis=1).reshape(len(FRACTIONS), *shape).max(axis=0))
+    return travel, edge
+
+
+def _best_path(
+    nodes: list[tuple[NDArray, NDArray]],
+    travel: list[NDArray],
+    edge: list[NDArray],
+    budget: float,
+    on_screw: float,
+) -> list[NDArray] | None:
+    """The nodes of the bottleneck path over the edges within ``budget`` steps, the least travel
+    among those within its error (or ``on_screw``); None if no such path joins the layers."""
+    L = len(nodes) - 1
+    travel = [np.where(d <= budget, d, np.inf) for d in travel]
     # bottleneck: V(b) = max(e(b), min_a max(V(a), e(a, b))) over the feasible edges
     value = nodes[0][1]
     for k in range(1, L + 1):
@@ -228,7 +245,7 @@ def _best_path(
     if not np.isfinite(best):
         return None
     # least travel over the nodes and edges within the bottleneck (or the on-screw tolerance)
-    limit = max(best, 2.0 * (tol[0] + ORIENTATION_WEIGHT * tol[1])) * (1.0 + 1e-9)
+    limit = max(best, on_screw) * (1.0 + 1e-9)
     cost = np.where(nodes[0][1] <= limit, 0.0, np.inf)
     choice = []
     for k in range(1, L + 1):
@@ -242,8 +259,4 @@ def _best_path(
     for k in range(L, 0, -1):
         picks.append(int(choice[k - 1][picks[-1]]))
     picks.reverse()
-    configs = [nodes[k][0][i] for k, i in enumerate(picks)]
-    rows = [configs[0][None]]
-    for a, b in itertools.pairwise(configs):
-        rows.append(_joint_line(a, b, step)[1:])
-    return np.vstack(rows)
+    return [nodes[k][0][i] for k, i in enumerate(picks)]
