@@ -8,23 +8,27 @@ reachable inside the limits. This module samples the branches and picks the best
 The screw is sampled at ``L + 1`` layers ``tau_k = k / L``. At each layer the batched IK inside
 the limits (:func:`~sclerp_qp.ik.batch_ik.batch_ik` on the chain's product of exponentials)
 solves ``T(tau_k)`` from random configurations inside the limits, the start and the goal
-configurations, then once more in a forward and a backward sweep from every node of the layer
-before (after): continuation, which follows each branch across the layers. The nodes ``V_k`` of a
-layer are its distinct solutions (two within :data:`DISTINCT` of a row's step bound on every
-joint are one), each with its error
+configurations (a layer keeps the solutions and its one closest attempt: random starts stuck at a
+limit are no branch), then once more in a forward and a backward sweep from every node of the
+layer before (after): continuation, which follows each branch across the layers, also where it
+leaves the reach (a blocked branch's closest attempts continue it). The nodes ``V_k`` of a layer
+are its distinct configurations (two within :data:`DISTINCT` of a row's step bound on every joint
+are one; the :data:`NODES` of smallest error are kept), each with its error
 
 .. math::
 
     e(v) = |p(q_v) - p(\tau_k)| + 0.1 \, \angle(R(\tau_k)^T R(q_v)) \quad (\text{m-eq}),
 
-nonzero where the pose is not reached inside the limits (the closest attempt is kept: the forced
-part). Layer 0 is ``q_start`` alone; the last layer holds the configurations reaching ``T_goal``.
-An edge joins ``a`` in ``V_{k-1}`` and ``b`` in ``V_k`` when the joint line between them fits the
-rows the optimiser has for that stretch, ``max_i |q_{b,i} - q_{a,i}| / step_i <= SLACK K / L``
-(``K`` the optimiser's waypoints); it carries the error ``e(a, b)`` of the line's midpoint from
-``T((tau_{k-1} + tau_k) / 2)`` and the travel ``d(a, b) = max_i |q_{b,i} - q_{a,i}| / step_i``.
-The path chosen minimises the largest error over its nodes and edges first (a bottleneck path:
-the connectivity-aware forced deviation of the sampled graph),
+nonzero where the pose is not reached (the forced part). Layer 0 is ``q_start`` alone; the last
+layer holds the configurations reaching ``T_goal`` (the goal configurations and the sweeps'). An
+edge joins ``a`` in ``V_{k-1}`` and ``b`` in ``V_k`` when the joint line between them fits the
+rows the optimiser has for a stretch of the screw, with slack:
+``d(a, b) = max_i |q_{b,i} - q_{a,i}| / step_i <= SLACK K / L`` (``K`` the optimiser's
+waypoints); its error ``e(a, b)`` is the largest distance of the line's points at
+:data:`FRACTIONS` from the stretch ``T([tau_{k-1}, tau_k])`` of the screw (each point at its
+nearest of :data:`SCREW_SAMPLES` poses), its cost the travel ``d(a, b)``. The path chosen
+minimises the largest error over its nodes and edges first (a bottleneck path: the
+connectivity-aware forced deviation of the sampled graph),
 
 .. math::
 
@@ -32,12 +36,18 @@ the connectivity-aware forced deviation of the sampled graph),
 
 by the layered recursion ``V(b) = max(e(b), min_a max(V(a), e(a, b)))``, then the least travel
 ``sum_k d(v_{k-1}, v_k)`` among the paths within ``B^*`` (a shortest path on the nodes and edges
-whose errors are at most ``max(B^*, on-screw tolerance)``). Its rows are joint lines between
-consecutive nodes at the step bound, from ``q_start`` exactly: inside the limits, within the
-step bound, ending at a configuration that reaches ``T_goal``.
+whose errors are at most ``max(B^*, on-screw tolerance)``). Where no path joins the layers within
+the budget (a branch that must jump: the SCARA's elbow flipping through full stretch), every edge
+is allowed and judged by its points alone. The rows are joint lines between consecutive nodes at
+the step bound, from ``q_start`` exactly: inside the limits, within the step bound, ending at a
+configuration that reaches ``T_goal``.
+
+``B^*`` is an upper estimate of the deviation connectivity forces, and can exceed the per-pose
+one (:func:`~sclerp_qp.planning.reach.screw_reach`) by far: a pose reachable on some branch only
+is not reachable from the start's branch without leaving the screw.
 
 Everything is batched: one IK batch for the first round, one per sweep step (the forward and the
-backward sweep together), one forward kinematics batch for all edge midpoints. A robot without a
+backward sweep together), one forward kinematics batch for all edges' points. A robot without a
 product-of-exponentials chain gets no branch path.
 """
 
