@@ -74,3 +74,17 @@ def test_a_group_stops_at_its_first_solution_and_others_run_on():
     res = batch_ik(robot, chain, T_goals, starts, groups=groups)
     hits = res.reaches(1e-5, 1e-4)
     assert hits[0] and hits[5]  # the near starts of both goals
+
+
+@pytest.mark.parametrize("name", ["panda", "scara"])
+def test_without_recheck_the_chains_errors_are_mujocos(name):
+    robot = robots.get(name)
+    chain = poe_chain(robot)
+    rng = np.random.default_rng(3)
+    T_goals = np.array([robot.fk(q) for q in rng.uniform(robot.lower, robot.upper, (8, robot.n))])
+    starts = rng.uniform(robot.lower, robot.upper, (8, robot.n))  # many end unreached
+    a = batch_ik(robot, chain, T_goals, starts, max_iterations=20)
+    b = batch_ik(robot, chain, T_goals, starts, max_iterations=20, recheck=False)
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_allclose(a.position_error, b.position_error, atol=1e-9)
+    np.testing.assert_allclose(a.orientation_error, b.orientation_error, atol=1e-8)
