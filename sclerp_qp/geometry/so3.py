@@ -62,26 +62,27 @@ def pairwise_rotation_angles(R_a: NDArray, R_b: NDArray) -> NDArray:
 
     The formula of :func:`rotation_angle` without forming the N_a x N_b products: with ``a_k``
     and ``b_k`` the k-th rows of ``R_a[i]`` and ``R_b[j]``, ``tr(R_a^T R_b) = sum_k a_k . b_k``
-    and ``vee(A - A^T) = sum_k b_k x a_k`` for ``A = R_a^T R_b``; both are linear in ``R_b``'s
-    entries, so two sums of products give them for all pairs (``einsum``, not BLAS: the result
-    does not depend on BLAS's thread count, so a plan's figures are the same in any worker).
+    and ``vee(A - A^T) = sum_k b_k x a_k`` for ``A = R_a^T R_b``; both are linear in either
+    matrix's entries, so each is a sum over k of products of two (N, 3) columns, one
+    ``(N_a, 3) x (N_b, 3)`` contraction a term: component c of the cross product is
+    ``sum_k (b_k[c+1] a_k[c+2] - b_k[c+2] a_k[c+1])`` (indices mod 3). ``einsum``, not BLAS:
+    the result does not depend on BLAS's thread count, so a plan's figures are the same in any
+    worker.
 
     Args:
         R_a: Rotation matrices (N_a, 3, 3).
         R_b: Rotation matrices (N_b, 3, 3).
     """
-    R_a = np.asarray(R_a, dtype=float).reshape(-1, 3, 3)
-    b = np.asarray(R_b, dtype=float).reshape(-1, 9)
-    tr = np.einsum("ik,jk->ij", R_a.reshape(-1, 9), b)
-    # skew[i, j, c] = sum_{k, l} R_b[j, k, l] * hat(a_k)[l, c]
-    x, y, z = R_a[..., 0], R_a[..., 1], R_a[..., 2]  # each (N_a, 3): component of row k
-    zero = np.zeros_like(x)
-    hats = np.stack(  # hat(a_k) for every row: (N_a, 3 = k, 3 = l, 3 = c) -> (N_a, 9, 3)
-        [np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1), np.stack([-y, x, zero], -1)],
-        axis=2,
-    ).reshape(-1, 9, 3)
-    skew = np.einsum("jk,ikc->jic", b, hats)  # (N_b, N_a, 3)
-    return np.arctan2(0.5 * np.linalg.norm(skew, axis=2).T, 0.5 * (tr - 1.0))
+    a = np.asarray(R_a, dtype=float).reshape(-1, 3, 3)
+    b = np.asarray(R_b, dtype=float).reshape(-1, 3, 3)
+    tr = np.einsum("ik,jk->ij", a.reshape(-1, 9), b.reshape(-1, 9))
+    sin2 = np.zeros_like(tr)  # |vee(A - A^T)|^2 = (2 sin angle)^2
+    for c in range(3):
+        c1, c2 = (c + 1) % 3, (c + 2) % 3
+        s = np.einsum("jk,ik->ij", b[:, :, c1], a[:, :, c2])
+        s -= np.einsum("jk,ik->ij", b[:, :, c2], a[:, :, c1])
+        sin2 += s * s
+    return np.arctan2(0.5 * np.sqrt(sin2), 0.5 * (tr - 1.0))
 
 
 def rotation_vectors(R: NDArray) -> NDArray:
