@@ -63,6 +63,7 @@ from ..errors import InvalidInputError
 from ..geometry.screw import ScrewMotion
 from ..geometry.se3 import point_jacobian, pose_error
 from ..geometry.so3 import (
+    cross,
     left_jacobian_inverse,
     pairwise_rotation_angles,
     rotation_vectors,
@@ -313,12 +314,13 @@ def _posture_path(problem: PathProblem, q_start: NDArray, q_goal: NDArray, weigh
     )
     weights = QpWeights(position=1.0, orientation=0.5, damping=1e-6, posture=weight)
     q, rows = q_start.copy(), [q_start.copy()]
+    targets = motion.at(np.arange(1, k + 1) / k)  # T(i/k), all at once
     for i in range(1, k + 1):
         tau = i / k
         lo = np.maximum(problem.lower, q - step) - q
         hi = np.minimum(problem.upper, q + step) - q
         T, J_s = problem.robot.kinematics(q)
-        e = pose_error(T, motion.at(tau))
+        e = pose_error(T, targets[i - 1])
         ref = np.clip(q_start + tau * (q_goal - q_start) - q, lo, hi)
         dq = qp_step(point_jacobian(T, J_s), e, lo, hi, weights, ref, solver="daqp")
         if dq is not None:
@@ -735,7 +737,7 @@ class _Sqp:
         e[:, :3] = Tt[:, :3, 3] - p
         e[:, 3:] = rotation_vectors(Rt @ np.swapaxes(R, 1, 2))
         Jw = J[:, 3:]
-        Jp = J[:, :3] - np.cross(p[:, None, :], np.swapaxes(Jw, 1, 2)).swapaxes(1, 2)
+        Jp = J[:, :3] - cross(p[:, None, :], np.swapaxes(Jw, 1, 2)).swapaxes(1, 2)
         xi = self.problem.motion.twist
         M = np.empty((K, 6, n + 1))
         M[:, :3, :n] = -Jp
