@@ -411,6 +411,7 @@ def optimize_path(
     q_start: ArrayLike,
     initial: Sequence[NDArray],
     options: OptimizerOptions | None = None,
+    separate_deviations: bool = True,
 ) -> OptimizedPath | None:
     """Optimise the initial paths toward the screw; the best verified result, or None.
 
@@ -424,6 +425,10 @@ def optimize_path(
     bound; the extra rows verified on every step (a violating step is subdivided; a candidate
     that still violates is dropped). The best is the one that reaches the goal with the smallest
     combined deviation (by FK); None if every candidate was dropped.
+
+    With ``separate_deviations=False`` the result's ``deviation_position`` and
+    ``deviation_orientation`` (the separate position and orientation deviations, one more FK
+    pass and nearest-point search) are left NaN; its combined ``deviation`` is always set.
 
     The goal is a penalty rather than a hard linearised equality because the equality, with the
     trust region and the limits, can make a QP infeasible; the penalty keeps every QP feasible
@@ -472,7 +477,11 @@ def optimize_path(
             continue
         if best is None or (result.reached, -result.deviation) > (best.reached, -best.deviation):
             best = result
-    return None if best is None else _with_screw_deviation(problem, best)._replace(qp_solves=solves)
+    if best is None:
+        return None
+    if separate_deviations:
+        best = _with_screw_deviation(problem, best)
+    return best._replace(qp_solves=solves)
 
 
 def _waypoints(rows: NDArray, step: NDArray, minimum: int) -> int:
@@ -792,6 +801,7 @@ class _Sqp:
             self._P_vals_s,
             self._D,
         ) = _constant_structure(self.K, self.n, self.opts.smooth_weight)
+        self._Dt = self._D.T  # D^T (CSR), formed once: scipy's transpose costs ~0.4 ms a call
         self._patterns: dict = {}
 
     def _matrix(self, key: tuple, rows: NDArray, cols: NDArray, vals: NDArray, nc: int, nr: int):
@@ -822,7 +832,7 @@ class _Sqp:
         grad = a[:, None] * np.einsum("kij,ki->kj", WM, terms.e * _W)
         # Smoothness: 0.5 s |D (Q + dQ) + d0|^2 with d0 the q_start column's part.
         r0 = self._second_differences(self.Q)
-        gs = self.opts.smooth_weight * scale * np.asarray(self._D.T @ r0)
+        gs = self.opts.smooth_weight * scale * np.asarray(self._Dt @ r0)
         grad[:, :n] += gs
         grad[-1, n] = 0.0
         lin[: K * b] = grad.ravel()

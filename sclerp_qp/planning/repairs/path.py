@@ -55,7 +55,8 @@ class PathRepair:
             branch = branch_path(path, problem.q_start, [g.q for g in problem.goals], rng)
             if branch is not None:
                 starts.append(branch)
-        best = optimize_path(path, problem.q_start, starts)
+        # The planner measures the chosen path itself: no separate deviations here.
+        best = optimize_path(path, problem.q_start, starts, separate_deviations=False)
         if best is None or not best.reached:
             solves = 0 if best is None else best.qp_solves
             return Candidate([problem.q_start.copy()], self.kind, solves, False)
