@@ -355,12 +355,25 @@ def _joint_line(q_a: NDArray, q_b: NDArray, step: NDArray) -> NDArray:
 
 def _distances(problem: PathProblem, rows: NDArray, samples: int) -> tuple[NDArray, NDArray]:
     """The combined distance of each row's pose to the screw at ``samples`` taus, (N, samples)."""
+    taus, (d,) = _distances_of(problem, [rows], samples)
+    return taus, d
+
+
+def _distances_of(
+    problem: PathProblem, paths: Sequence[NDArray], samples: int
+) -> tuple[NDArray, list[NDArray]]:
+    """:func:`_distances` of several paths (N_i, n) at once: one FK batch, one pairwise pass.
+
+    Each row's distances depend on that row alone, so the split results are those of one path
+    at a time (the batch only saves the per-call overhead).
+    """
+    rows = np.concatenate(paths)
     poses = _poses(problem.robot, rows)
     taus = np.linspace(0.0, 1.0, samples)
     path = problem.motion.at(taus)
     d = np.linalg.norm(path[None, :, :3, 3] - poses[:, None, :3, 3], axis=2)
     d += ORIENTATION_WEIGHT * pairwise_rotation_angles(poses[:, :3, :3], path[:, :3, :3])
-    return taus, d
+    return taus, np.split(d, np.cumsum([len(r) for r in paths])[:-1])
 
 
 def _nearest_tau(problem: PathProblem, rows: NDArray, samples: int = 101) -> NDArray:
@@ -383,7 +396,12 @@ def _monotone_tau_and_error(
     problem: PathProblem, rows: NDArray, samples: int = 101
 ) -> tuple[NDArray, float]:
     """:func:`_monotone_tau` and the largest combined error of a row at its tau (FK only)."""
-    taus, d = _distances(problem, rows, samples)
+    return _monotone_fit(*_distances(problem, rows, samples))
+
+
+def _monotone_fit(taus: NDArray, d: NDArray) -> tuple[NDArray, float]:
+    """The DP of :func:`_monotone_tau` on the distances ``d`` (K, G) at the grid ``taus`` (G,),
+    and the largest distance of a row at its tau."""
     K, G = d.shape
     cost = d**2
     choice = np.zeros((K, G), dtype=int)
@@ -451,12 +469,15 @@ def optimize_path(
             )
         paths.append(np.clip(rows, problem.lower, problem.upper))
     solves = 0
+    fine_K = [_waypoints(rows, problem.step, opts.waypoints) for rows in paths]
+    coarse_rows = [
+        _resample(rows, max(4, math.ceil(K / opts.coarsening)))
+        for rows, K in zip(paths, fine_K, strict=True)
+    ]
+    taus, distances = _distances_of(problem, coarse_rows, 101)
     coarse = []
-    for i, rows in enumerate(paths):
-        K = _waypoints(rows, problem.step, opts.waypoints)
-        Kc = max(4, math.ceil(K / opts.coarsening))
-        rows_c = _resample(rows, Kc)
-        tau, worst = _monotone_tau_and_error(problem, rows_c)
+    for i, (K, rows_c, d) in enumerate(zip(fine_K, coarse_rows, distances, strict=True)):
+        tau, worst = _monotone_fit(taus, d)
         coarse.append((worst, i, K, rows_c, tau))
     coarse.sort(key=lambda c: c[0])  # the largest error before any QP: FK only
     screened = []
