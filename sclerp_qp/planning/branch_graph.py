@@ -61,7 +61,7 @@ from numpy.typing import NDArray
 from ..geometry.so3 import pairwise_rotation_angles
 from ..ik.batch_ik import batch_ik
 from ..robot.poe import PoeChain, poe_chain
-from .path_optimizer import ORIENTATION_WEIGHT, PathProblem, _joint_line
+from .path_optimizer import ORIENTATION_WEIGHT, OptimizerOptions, PathProblem, _joint_line
 
 LAYERS = 17
 """Sampled screw poses, tau = 0, 1/16, ..., 1 (13 lost the SCARA's case 28, 21 and 31 found
@@ -80,12 +80,13 @@ NODES = 8
 DISTINCT = 0.5
 """Two solutions closer than this many step bounds on every joint are one node."""
 
-SLACK, WAYPOINTS = 5.0, 100
+SLACK = 5.0
 """An edge may move ``SLACK`` times the rows the optimiser gives a stretch of the screw on
-average, ``WAYPOINTS / (LAYERS - 1)`` (its waypoints,
-:class:`~sclerp_qp.planning.path_optimizer.OptimizerOptions`); generous, because the optimiser
-spaces its rows by joint travel, not by tau (near a singularity a short stretch of the screw
-takes a long joint motion: the SCARA's elbow near full stretch, measured 8.4 steps in 1/30)."""
+average, ``waypoints / (LAYERS - 1)`` (its default
+:attr:`~sclerp_qp.planning.path_optimizer.OptimizerOptions.waypoints`); generous, because the
+optimiser spaces its rows by joint travel, not by tau (near a singularity a short stretch of the
+screw takes a long joint motion: the SCARA's elbow near full stretch, measured 8.4 steps in
+1/30)."""
 
 FRACTIONS = np.arange(1, 8) / 8.0
 """Points of an edge's joint line whose distance from the screw is its error."""
@@ -139,7 +140,7 @@ def branch_path(
             patience=budget[1],
             recheck=False,
         )
-        err = res.position_error + ORIENTATION_WEIGHT * res.orientation_error
+        err = res.error
         # the last layer keeps only the configurations that reach the goal
         err = np.where((index == last) & ~res.reaches(*tol), np.inf, err)
         return np.clip(res.q, lo, hi), err
@@ -180,7 +181,7 @@ def branch_path(
         if index.size:
             merge(index, *solve(index, np.vstack([q for _, q in jobs]), SWEEP))
     travel, edge = _edges(problem, chain, nodes, taus)
-    path = _best_path(nodes, travel, edge, SLACK * WAYPOINTS / last, on_screw)
+    path = _best_path(nodes, travel, edge, SLACK * OptimizerOptions.waypoints / last, on_screw)
     if path is None:  # the layers join only by a longer move: judged by its points alone
         path = _best_path(nodes, travel, edge, np.inf, on_screw)
     if path is None:
