@@ -14,6 +14,16 @@ from numpy.typing import NDArray
 
 from .so3 import hat, rotation_vector
 
+ORIENTATION_WEIGHT = 0.1
+"""Metres of distance one radian of orientation counts as (m/rad): a pose's combined distance is
+``|dp| + ORIENTATION_WEIGHT * angle`` (m-equivalent), in the planner, its repairs and its IK."""
+
+
+def combined_tolerance(position_tolerance: float, orientation_tolerance: float) -> float:
+    """Twice the pose tolerances as one combined distance (m-eq): a path whose every row is within
+    it of the screw is *on the screw* (no repair or report needed)."""
+    return 2.0 * (position_tolerance + ORIENTATION_WEIGHT * orientation_tolerance)
+
 
 def pose_error(T: NDArray, T_target: NDArray) -> NDArray:
     """The world-frame error ``[p_target - p; log(R_target R^T)]`` from ``T`` to ``T_target``."""

@@ -38,6 +38,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from ..geometry.se3 import ORIENTATION_WEIGHT
 from ..geometry.so3 import cross, rotation_angle, rotation_vectors
 from ..robot.kinematic import Kinematic
 from ..robot.poe import PoeChain
@@ -45,7 +46,7 @@ from ..robot.poe import PoeChain
 MAX_TRANSLATION, MAX_ROTATION, MAX_JOINT_STEP = 0.2, 0.5, 0.5
 """The step limits of :func:`~sclerp_qp.ik.multistart.pose_ik` (m, rad, rad or m)."""
 
-ORIENTATION_WEIGHT = 0.5
+LSQ_ORIENTATION_WEIGHT = 0.5
 """``W``'s orientation entries (the position ones are 1): pose_ik's IK weights."""
 
 DAMPING = 1e-5
@@ -70,7 +71,7 @@ class BatchIkResult(NamedTuple):
     @property
     def error(self) -> NDArray:
         """Position + 0.1 m/rad orientation error (m), per problem."""
-        return self.position_error + 0.1 * self.orientation_error
+        return self.position_error + ORIENTATION_WEIGHT * self.orientation_error
 
     def reaches(self, position_tolerance: float, orientation_tolerance: float) -> NDArray:
         """Per problem, True if both errors are within the tolerances."""
@@ -130,7 +131,7 @@ def batch_ik(
     best = np.full(B, np.inf)
     stalled = np.zeros(B, dtype=int)
     active = np.arange(B)
-    w2 = np.array([1.0, 1.0, 1.0] + [ORIENTATION_WEIGHT**2] * 3)
+    w2 = np.array([1.0, 1.0, 1.0] + [LSQ_ORIENTATION_WEIGHT**2] * 3)
     irls = np.broadcast_to(np.asarray(closest, dtype=bool), (B,)) if np.any(closest) else None
     for _ in range(max_iterations):
         q = Q[active]
@@ -140,7 +141,7 @@ def batch_ik(
         dw = rotation_vectors(R_goal[active] @ np.swapaxes(T[:, :3, :3], 1, 2))
         ep = np.sqrt(np.einsum("ki,ki->k", dp, dp))
         ew = np.sqrt(np.einsum("ki,ki->k", dw, dw))
-        error = ep + 0.1 * ew
+        error = ep + ORIENTATION_WEIGHT * ew
         seen = best[active]
         stall = np.where(error < 0.99 * seen, 0, stalled[active] + 1)
         stalled[active] = stall
@@ -164,7 +165,7 @@ def batch_ik(
         e = np.concatenate([dp * scale[:, :1], dw * scale[:, 1:]], axis=1)
         if irls is not None:  # IRLS on |dp| + 0.1 |ω|: position 1, orientation 0.1 |dp| / |ω|
             W2 = np.broadcast_to(w2, (len(active), 6)).copy()
-            ratio = np.clip(0.1 * ep / np.maximum(ew, 1e-12), 1e-4, 1e4)
+            ratio = np.clip(ORIENTATION_WEIGHT * ep / np.maximum(ew, 1e-12), 1e-4, 1e4)
             W2[:, 3:] = np.where(irls[active], ratio, W2[:, 3])[:, None]
         else:
             W2 = w2

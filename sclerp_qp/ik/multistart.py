@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from ..geometry.se3 import pose_error
+from ..geometry.se3 import ORIENTATION_WEIGHT, pose_error
 from ..robot.kinematic import Kinematic
 from .row_qp import RowQP
 from .weights import QpWeights
@@ -38,7 +38,7 @@ class IkSolution:
     @property
     def error(self) -> float:
         """The remaining error as one figure, position + 0.1 m/rad orientation (m)."""
-        return self.position_error + 0.1 * self.orientation_error
+        return self.position_error + ORIENTATION_WEIGHT * self.orientation_error
 
     def reaches(self, position_tolerance: float, orientation_tolerance: float) -> bool:
         """True if both errors are within the tolerances."""
@@ -119,7 +119,7 @@ def pose_ik(
         T = robot.kinematics(q)[0]
         e = pose_error(T, T_goal)
         ep, ew = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
-        error = ep + 0.1 * ew
+        error = ep + ORIENTATION_WEIGHT * ew
         stalled = 0 if error < 0.99 * best_error else stalled + 1
         if best is None or error < best_error:  # an overflowing error (inf) is still an iterate
             best, best_error = IkSolution(q.copy(), ep, ew), error

@@ -58,10 +58,12 @@ import itertools
 import numpy as np
 from numpy.typing import NDArray
 
+from ..geometry.se3 import ORIENTATION_WEIGHT, combined_tolerance
 from ..geometry.so3 import pairwise_rotation_angles
 from ..ik.batch_ik import batch_ik
 from ..robot.poe import PoeChain, poe_chain
-from .path_optimizer import ORIENTATION_WEIGHT, OptimizerOptions, PathProblem, _joint_line
+from .path_optimizer import OptimizerOptions, PathProblem
+from .tracker import joint_line
 
 LAYERS = 17
 """Sampled screw poses, tau = 0, 1/16, ..., 1 (13 lost the SCARA's case 28, 21 and 31 found
@@ -126,7 +128,7 @@ def branch_path(
     tol = (problem.position_tolerance, problem.orientation_tolerance)
     goals = np.clip(np.asarray(q_goals, dtype=float).reshape(-1, q_start.size), lo, hi)
     last = layers - 1
-    on_screw = 2.0 * (tol[0] + ORIENTATION_WEIGHT * tol[1])
+    on_screw = combined_tolerance(*tol)
 
     def solve(index: NDArray, starts: NDArray, budget: tuple[int, int]) -> tuple[NDArray, NDArray]:
         res = batch_ik(
@@ -188,7 +190,7 @@ def branch_path(
         return None
     rows = [path[0][None]]
     for a, b in itertools.pairwise(path):
-        rows.append(_joint_line(a, b, step)[1:])
+        rows.extend(joint_line(a, b, step)[1:])
     return np.vstack(rows)
 
 

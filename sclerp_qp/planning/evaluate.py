@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..geometry.screw import ScrewMotion
+from ..geometry.se3 import ORIENTATION_WEIGHT
 from ..geometry.so3 import pairwise_rotation_angles, rotation_angle
 from ..robot.kinematic import Kinematic
 from .result import LimitViolation
@@ -105,7 +106,10 @@ def screw_deviation(poses: NDArray, T_start: NDArray, T_goal: NDArray) -> tuple[
 
 
 def combined_screw_deviation(
-    poses: NDArray, T_start: NDArray, T_goal: NDArray, orientation_weight: float = 0.1
+    poses: NDArray,
+    T_start: NDArray,
+    T_goal: NDArray,
+    orientation_weight: float = ORIENTATION_WEIGHT,
 ) -> float:
     """Largest combined distance of ``poses`` from the screw path ``sclerp(T_start, T_goal, tau)``.
 
@@ -121,7 +125,10 @@ def combined_screw_deviation(
 
 
 def combined_deviations(
-    poses: NDArray, T_start: NDArray, T_goal: NDArray, orientation_weight: float = 0.1
+    poses: NDArray,
+    T_start: NDArray,
+    T_goal: NDArray,
+    orientation_weight: float = ORIENTATION_WEIGHT,
 ) -> NDArray:
     """Each pose's combined distance (see :func:`combined_screw_deviation`) to the screw path, (N,).
 

@@ -61,7 +61,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InvalidInputError
 from ..geometry.screw import ScrewMotion
-from ..geometry.se3 import point_jacobian, pose_error
+from ..geometry.se3 import ORIENTATION_WEIGHT, point_jacobian, pose_error
 from ..geometry.so3 import (
     cross,
     left_jacobian_inverse,
@@ -73,9 +73,6 @@ from ..robot.kinematic import Kinematic
 from ..robot.poe import batch_kinematics
 from .evaluate import combined_deviations, screw_deviation
 from .tracker import joint_line
-
-ORIENTATION_WEIGHT = 0.1
-"""Metres of deviation one radian of orientation deviation counts as (m/rad)."""
 
 RowConstraints = Callable[[NDArray], "tuple[NDArray, NDArray] | None"]
 """``row_constraints(q) -> (G, h) | None``: rows ``G dq <= h`` on the displacement from ``q``."""

@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from .._checks import as_transform
 from ..errors import InvalidConfigurationError, InvalidInputError, UnknownChoiceError
 from ..geometry.screw import ScrewMotion
+from ..geometry.se3 import combined_tolerance
 from ..ik.collision import ObstacleAvoidance, blocked_message
 from ..ik.multistart import GoalSearch, find_goal_configurations, pose_ik
 from ..robot.kinematic import Kinematic
@@ -230,7 +231,7 @@ def _repair(
     solutions.sort(key=lambda s: float(np.abs(s.q - q0).max()))
     problem = RepairProblem(ctx, q0, T_start, T_goal, first, solutions)
     best, best_deviation = None, np.inf
-    on_screw = 2.0 * (opts.position_tolerance + 0.1 * opts.orientation_tolerance)
+    on_screw = combined_tolerance(opts.position_tolerance, opts.orientation_tolerance)
     for name in opts.repairs:
         strategy = REPAIRS[name]
         if strategy.fallback and best is not None:

@@ -41,6 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..geometry.screw import ScrewMotion
+from ..geometry.se3 import ORIENTATION_WEIGHT
 from ..geometry.so3 import rotation_angle
 from ..ik.batch_ik import batch_ik
 from ..ik.multistart import IkSolution, solve_from
@@ -336,5 +337,5 @@ def _nearest_rows(poses: NDArray, rows: NDArray, T: NDArray, count: int) -> list
     nearest first, as attempts."""
     position = np.linalg.norm(poses[:, :3, 3] - T[:3, 3], axis=1)
     orientation = rotation_angle(np.swapaxes(poses[:, :3, :3], 1, 2) @ T[:3, :3])
-    order = np.argsort(position + 0.1 * orientation, kind="stable")[:count]
+    order = np.argsort(position + ORIENTATION_WEIGHT * orientation, kind="stable")[:count]
     return [IkSolution(rows[k].copy(), float(position[k]), float(orientation[k])) for k in order]

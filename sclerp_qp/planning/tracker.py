@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..geometry.screw import ScrewMotion, screw_distance
-from ..geometry.se3 import point_jacobian, pose_error
+from ..geometry.se3 import ORIENTATION_WEIGHT, point_jacobian, pose_error
 from ..ik.weights import QpWeights
 from .context import BudgetExhausted, PlanContext, RowBox
 from .options import Progress
@@ -148,7 +148,7 @@ def reach(
         T, J_s = ctx.robot.kinematics(q)
         e = pose_error(T, T_target)
         ep, ew = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
-        error, previous = ep + 0.1 * ew, error
+        error, previous = ep + ORIENTATION_WEIGHT * ew, error
         if k == 0:
             error_before = error
         if ep <= tol[0] and ew <= tol[1]:
