@@ -38,6 +38,7 @@ from ...planning.batch import Outcome, plan_many
 from ...robot import bundled as robots
 from ...robot.robot import Robot
 from . import _table
+from ._report import write_report
 from .plan import SETS, _machine, make_cases
 
 ARM = "baxter"
@@ -166,9 +167,7 @@ def run(out_dir: str | Path = "results", cases: int = 96, quick: bool = False) -
             "",
         ]
     )
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "bench_batch.md").write_text(text)
+    write_report(out_dir, "bench_batch", text, None)
     print(text)
     return table
 

@@ -45,6 +45,7 @@ from ...robot.obstacles import Sphere
 from ...robot.robot import Robot
 from . import _table
 from ._progress import CaseBar
+from ._report import write_report
 from .plan import Case, Run, make_cases, score
 
 SETS = ("midpoint", "link")
@@ -268,9 +269,6 @@ def run(out_dir: str | Path = "results", cases: int = 40, quick: bool = False) -
     seconds = time.perf_counter() - t0
     table = markdown_table(summaries)
     text = "\n".join([*_header(command, count, skipped, seconds), "", table, ""])
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "bench_obstacles.md").write_text(text)
     record = {
         "command": command,
         "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
@@ -286,7 +284,7 @@ def run(out_dir: str | Path = "results", cases: int = 40, quick: bool = False) -
         "summary": [asdict(s) for s in summaries],
         "cases": records,
     }
-    (out / "bench_obstacles.json").write_text(json.dumps(record, indent=1) + "\n")
+    write_report(out_dir, "bench_obstacles", text, json.dumps(record, indent=1) + "\n")
     print(text)
     return table
 

@@ -48,6 +48,7 @@ from ...robot import bundled as robots
 from ...robot.robot import Robot
 from . import _table
 from ._progress import CaseBar
+from ._report import write_report
 from .stock_mink import stock_mink_path
 
 SETS = ("global", "local")
@@ -449,9 +450,6 @@ def run(
             "",
         ]
     )
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "benchmark.md").write_text(text)
     record = {
         "command": command,
         "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
@@ -479,7 +477,7 @@ def run(
         for f in failures
     )
     text_json = json.dumps(record, indent=1).replace(json.dumps(_FAILURES), f"[\n  {rows}\n ]")
-    (out / "benchmark.json").write_text(text_json + "\n")
+    write_report(out_dir, "benchmark", text, text_json + "\n")
     print(text)
     return table
 

@@ -20,6 +20,7 @@ import mink
 import numpy as np
 
 from ...geometry.screw import ScrewMotion, sclerp
+from ._report import write_report
 from ._table import markdown_table
 
 BATCH = 1000
@@ -119,12 +120,7 @@ def run(out_dir: str | Path = "results", quick: bool = False) -> str:
         f"at the start of the run{' (quick run)' if quick else ''}."
     )
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     command = "sclerp-qp bench screw" + (" --quick" if quick else "")
-    (out / "bench_screw.md").write_text(
-        f"# ScLERP poses per second\n\n`{command}`\n\n{table}\n\n{note}\n", encoding="utf-8"
-    )
     record = {
         "command": command,
         "quick": quick,
@@ -141,7 +137,8 @@ def run(out_dir: str | Path = "results", quick: bool = False) -> str:
             for t in timings
         ],
     }
-    (out / "bench_screw.json").write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
+    markdown = f"# ScLERP poses per second\n\n`{command}`\n\n{table}\n\n{note}\n"
+    write_report(out_dir, "bench_screw", markdown, json.dumps(record, indent=2) + "\n")
     print(table)
     print()
     print(note)

@@ -43,6 +43,7 @@ from ...ik.row_qp import RowQP
 from ...ik.weights import QpWeights
 from ...robot import bundled as robots
 from ...robot.robot import Robot
+from ._report import write_report
 from ._table import markdown_table
 
 STATES = 200
@@ -217,12 +218,7 @@ def run(out_dir: str | Path = "results", quick: bool = False) -> str:
         f"{' (quick run)' if quick else ''}."
     )
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     command = "sclerp-qp bench step" + (" --quick" if quick else "")
-    (out / "bench_step.md").write_text(
-        f"# Microseconds per row QP\n\n`{command}`\n\n{table}\n\n{note}\n", encoding="utf-8"
-    )
     record = {
         "command": command,
         "quick": quick,
@@ -238,7 +234,8 @@ def run(out_dir: str | Path = "results", quick: bool = False) -> str:
         "load_average_1min": load,
         "rows": [t._asdict() for t in timings],
     }
-    (out / "bench_step.json").write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
+    markdown = f"# Microseconds per row QP\n\n`{command}`\n\n{table}\n\n{note}\n"
+    write_report(out_dir, "bench_step", markdown, json.dumps(record, indent=2) + "\n")
     print(table)
     print()
     print(note)

@@ -31,6 +31,7 @@ from ...robot import bundled as robots
 from ...timing import time_parameterize
 from ...timing.path import polyline_distance
 from ._progress import CaseBar
+from ._report import write_report
 from ._table import markdown_table
 
 DT = 1e-3
@@ -226,16 +227,11 @@ def run(out_dir: str | Path = "results", cases: int = 20, quick: bool = False) -
         "bounds, blind to it, are loose. *spline recipe*: `toppra.SplineInterpolator` through "
         "the rows, default grid, no check (*failed*: toppra found no parameterisation)."
     )
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     command = "sclerp-qp bench timing" + (" --quick" if quick else f" --cases {cases}")
-    (out / "bench_timing.md").write_text(
-        f"# Timed trajectories (toppra)\n\n`{command}`\n\n{table}\n\n{note}\n", encoding="utf-8"
-    )
+    markdown = f"# Timed trajectories (toppra)\n\n`{command}`\n\n{table}\n\n{note}\n"
     payload = {"command": command, "toppra": version("toppra"), "load_average_1min": load}
-    (out / "bench_timing.json").write_text(
-        json.dumps({**payload, "cases": record}, indent=2) + "\n", encoding="utf-8"
-    )
+    json_text = json.dumps({**payload, "cases": record}, indent=2) + "\n"
+    write_report(out_dir, "bench_timing", markdown, json_text)
     print(table)
     print()
     print(note)
