@@ -276,9 +276,11 @@ class _PoolRun:
 
 def _terminate(pool: ProcessPoolExecutor) -> None:
     """Cancel what has not started and end the workers at once (Ctrl-C)."""
+    # Python 3.14 has pool.terminate_workers(); before, the processes are only reachable here,
+    # and only until shutdown, which drops the pool's reference to them.
+    processes = list((getattr(pool, "_processes", None) or {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
-    # Python 3.14 has pool.terminate_workers(); before, the processes are only reachable here.
-    for process in list((getattr(pool, "_processes", None) or {}).values()):
+    for process in processes:
         if process.is_alive():
             process.terminate()
 
