@@ -65,12 +65,14 @@ jobs = [short, short] + [(inside(), [arm.fk(inside()) for _ in range(200)]) for 
 def worker_pids():
     if backend == "process":
         return sorted(p.pid for p in multiprocessing.active_children())
-    from ray._private import state
+    try:  # Ray has no public way to an actor's PID without its dashboard
+        from ray._private import state
 
-    actors = state.actors().values()
-    return sorted(
-        a["Pid"] for a in actors if a["ActorClassName"] == "_RayWorker" and a["State"] == "ALIVE"
-    )
+        actors = list(state.actors().values())
+        alive = [a for a in actors if a["State"] == "ALIVE"]
+        return sorted(a["Pid"] for a in alive if a["ActorClassName"] == "_RayWorker")
+    except (ImportError, AttributeError, KeyError, TypeError):
+        return ["unknown"]
 
 
 def progress(done, total):
@@ -189,6 +191,10 @@ def test_ctrl_c_stops_the_workers_and_raises_keyboard_interrupt(
     try:
         started = child.next_line(STARTED_WITHIN[backend], "started").split()
         assert started[0] == "started", child.report()
+        if started[1:] == ["unknown"]:
+            os.kill(child.process.pid, signal.SIGINT)
+            child.next_line(INTERRUPTED_WITHIN, "interrupted")
+            pytest.skip("this Ray version does not list its actors' PIDs (ray._private.state)")
         workers = [int(pid) for pid in started[1:]]
         assert len(workers) == 2 and all(_alive(pid) for pid in workers), child.report()
         assert child.process.poll() is None, child.report()
