@@ -17,6 +17,8 @@ from numpy.typing import NDArray
 
 from ..geometry.se3 import ORIENTATION_WEIGHT, pose_error
 from ..robot.kinematic import Kinematic
+from ..robot.poe import poe_chain
+from .batch_ik import batch_ik
 from .row_qp import RowQP
 from .weights import QpWeights
 
@@ -207,6 +209,44 @@ def solve_from(
     return attempts
 
 
+def _solve_batched(
+    robot: Kinematic,
+    T_goal: NDArray,
+    seeds: Sequence[NDArray],
+    rng: np.random.Generator,
+    tol: tuple[float, float],
+    solutions: list[IkSolution],
+) -> list[IkSolution]:
+    """The batched IK from ``seeds`` and :data:`BATCH_DRAWS` random starts; like
+    :func:`solve_from`, add up to four distinct solutions (the closest first) and return every
+    attempt. Nothing for a robot without a PoE chain."""
+    chain = poe_chain(robot)
+    if chain is None:
+        return []
+    draws = rng.uniform(robot.lower, robot.upper, (BATCH_DRAWS, robot.n))
+    starts = np.vstack([*seeds, draws])
+    found = batch_ik(
+        robot,
+        chain,
+        np.broadcast_to(T_goal, (len(starts), 4, 4)),
+        starts,
+        0.1 * tol[0],
+        0.1 * tol[1],
+        max_iterations=BATCH_ITERATIONS,
+        patience=20,
+    )
+    attempts = [
+        IkSolution(q.copy(), float(p), float(o))
+        for q, p, o in zip(found.q, found.position_error, found.orientation_error, strict=True)
+    ]
+    for sol in sorted(attempts, key=IkSolution.error.fget):
+        if len(solutions) >= 4:
+            break
+        if sol.reaches(*tol) and not any(np.abs(sol.q - s.q).max() < 1e-3 for s in solutions):
+            solutions.append(sol)
+    return attempts
+
+
 class GoalSearch(NamedTuple):
     """What the escalating goal IK found.
 
@@ -223,6 +263,9 @@ class GoalSearch(NamedTuple):
 
 ESCALATION = 8
 """The second stage draws this many times ``samples`` further random starts (at least 64)."""
+
+BATCH_DRAWS, BATCH_ITERATIONS = 256, 200
+"""Random starts and iteration budget of the fourth stage, the batched IK."""
 
 
 def find_goal_configurations(
@@ -244,6 +287,10 @@ def find_goal_configurations(
        ``max(64, ESCALATION * samples)`` further random starts.
     3. If still none: the four closest attempts polished with 500 iterations and no stall test
        (Levenberg-Marquardt steps inside the box), which finishes goals pinned against limits.
+    4. If still none and the robot has a product-of-exponentials chain: the batched IK
+       (:func:`~sclerp_qp.ik.batch_ik.batch_ik`, errors rechecked by MuJoCo) from those four and
+       :data:`BATCH_DRAWS` random starts at once (a Baxter goal with three joints on their
+       limits, missed by the 116 starts before, is found from 64).
 
     A goal is called unreachable only after all of this, and :attr:`GoalSearch.starts` says how
     many starts that was.
@@ -264,5 +311,8 @@ def find_goal_configurations(
         attempts += solve_from(
             robot, T_goal, stage3, tol, solver, 1, solutions, max_iterations=500, patience=500
         )
+    if not solutions:
+        stage4 = [a.q for a in sorted(attempts, key=IkSolution.error.fget)[:4]]
+        attempts += _solve_batched(robot, T_goal, stage4, rng, tol, solutions)
     closest = solutions[0] if solutions else min(attempts, key=IkSolution.error.fget)
     return GoalSearch(solutions, closest, len(attempts))

@@ -5,7 +5,8 @@ import pytest
 
 from sclerp_qp import robots
 from sclerp_qp.geometry.so3 import rotation_angle
-from sclerp_qp.ik.multistart import goal_configurations, pose_ik
+from sclerp_qp.ik import multistart
+from sclerp_qp.ik.multistart import find_goal_configurations, goal_configurations, pose_ik
 
 
 def _errors(robot, q, T_goal):
@@ -68,3 +69,37 @@ def test_without_limits_reaches_what_the_limits_forbid():
     assert inside.position_error > 0.04
     assert free.reaches(1e-5, 1e-4)
     assert free.q[quill] > robot.upper[quill]
+
+
+# A Baxter goal configuration with three joints on their limits (s1 at its lower, w0 at its lower,
+# w1 at its upper): the 116 row-QP starts of stages 1-3 missed it; the batched stage finds it.
+PRESSED_START = [0.7873975830047666, 0.5317887518004025, -1.496875522158594, 0.19765991521852133,
+                 0.5270122298227129, 0.25801224381491195, -0.12652230787159668]  # fmt: skip
+PRESSED_GOAL = [-0.7149262796773925, -2.147, -1.6643075273875862, 0.07569791840029909, -3.059,
+                2.094, -2.120392638022717]  # fmt: skip
+
+
+def test_a_goal_pressed_against_three_limits_is_found_inside_the_limits():
+    robot = robots.baxter()
+    q_goal = np.array(PRESSED_GOAL)
+    assert np.all(q_goal >= robot.lower) and np.all(q_goal <= robot.upper)
+    T_goal = robot.fk(q_goal)
+    rng = np.random.default_rng(88)
+    search = find_goal_configurations(robot, T_goal, [np.array(PRESSED_START)], 12, rng, 1e-4, 1e-3)
+    assert search.solutions
+    for s in search.solutions:
+        ep, ew = _errors(robot, s.q, T_goal)
+        assert ep <= 1e-4 and ew <= 1e-3
+        assert np.all(s.q >= robot.lower) and np.all(s.q <= robot.upper)
+
+
+def test_an_unreachable_verdict_counts_the_batched_starts_too():
+    robot = robots.baxter()
+    T_goal = np.eye(4)
+    T_goal[:3, 3] = [3.0, 0.0, 0.2]
+    rng = np.random.default_rng(0)
+    search = find_goal_configurations(robot, T_goal, [np.zeros(7)], 12, rng, 1e-4, 1e-3)
+    assert search.solutions == []
+    assert search.starts >= 1 + 12 + 64 + 4 + multistart.BATCH_DRAWS
+    reach = np.linalg.norm(robot.fk(search.closest.q)[:3, 3] - T_goal[:3, 3])
+    assert search.closest.position_error == pytest.approx(reach, abs=1e-12)
