@@ -488,6 +488,13 @@ def _bench_obstacles(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_reach(args: argparse.Namespace) -> int:
+    from .bench import reach
+
+    reach.run(out_dir=args.out, cases=args.cases, quick=args.quick)
+    return 0
+
+
 def _add_output_options(p: argparse.ArgumentParser, default: str) -> None:
     p.add_argument(
         "--out", default=default, metavar="DIR", help=f"output folder (default: {default})"
@@ -766,6 +773,10 @@ def build_parser() -> argparse.ArgumentParser:
     _bench_command(
         bench_sub, "step", "microseconds per row QP: mink's solve_ik, RowQP and the FK floor",
         _bench_step,
+    )  # fmt: skip
+    _bench_command(
+        bench_sub, "reach", "goal IK on goals pressed against the joint limits: how many it misses",
+        _bench_reach, cases=(250, "goals per arm"),
     )  # fmt: skip
     _bench_command(
         bench_sub, "obstacles", "random local moves with a ball in the way: pinv, qp, qp avoiding",
