@@ -80,8 +80,9 @@ def plan_many(
       ``ray.init`` starts a local one (``num_cpus=workers``), or joins ``address``; it is left
       running for later batches (``ray.shutdown()`` ends it). Every node needs sclerp_qp.
 
-    A :class:`~sclerp_qp.Robot` pickles from its model text, so copies plan bit for bit as the
-    original (one built with ``Robot.from_spec`` pickles to six significant digits only).
+    A :class:`~sclerp_qp.Robot` pickles from its model text (one built with ``Robot.from_spec``
+    as its compiled model), so copies plan bit for bit as the original (a ``from_spec`` robot's
+    obstacle-clearance model, compiled from its spec, only to about 1e-6 m).
     Ctrl-C stops the workers and raises ``KeyboardInterrupt``.
 
     Args:

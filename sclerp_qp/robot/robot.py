@@ -164,6 +164,7 @@ class Robot:
         joints: Sequence[str] | None = None,
         xml: str | None = None,
         source: ModelSource | None = None,
+        model: mujoco.MjModel | None = None,
     ) -> None:
         """Build a Robot from a spec that it may modify. Use the ``from_*`` constructors.
 
@@ -176,7 +177,9 @@ class Robot:
             xml: The MJCF text ``spec`` was parsed from, returned by :meth:`to_mjcf` as long as
                 the spec is not changed here.
             source: What ``spec`` was parsed from, unchanged, for pickling (None: MuJoCo's
-                XML of the spec is pickled instead).
+                XML of the spec and the compiled model are pickled instead).
+            model: The compiled model to use instead of compiling ``spec`` (a pickled copy's:
+                the original's model, bit for bit, where ``spec`` is its six-digit XML).
         """
         if not (isinstance(ee_site, str) and ee_site):
             raise InvalidRobotError(f"ee_site must be a site or body name (str), got {ee_site!r}")
@@ -200,7 +203,7 @@ class Robot:
             if not joint.name:
                 joint.name = f"joint{i}"
                 xml = None
-        model, massless = _compile(spec)
+        model, massless = (model, False) if model is not None else _compile(spec)
         if massless:
             xml = None
         site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, ee_site)
@@ -427,8 +430,10 @@ class Robot:
 
         ``spec`` is copied; the Robot never changes the caller's spec. Arguments and errors as in
         :meth:`from_mjcf`. Such a Robot has no model text of its own: it pickles as MuJoCo's XML
-        of the spec, which rounds numbers to six significant digits, so a copy's kinematics agree
-        with the original's to about 1e-6 only (build from MJCF text for exact copies).
+        of the spec, which rounds numbers to six significant digits, and its compiled model
+        (MuJoCo's binary), so a copy's model, limits and kinematics equal the original's bit for
+        bit. Only the copy's :attr:`spec` is the six-digit one, and with it what is compiled from
+        the spec: the obstacle-clearance model of ``obstacles`` (geometry to about 1e-6 m).
         """
         return cls(spec.copy(), ee_site, joints)
 
@@ -463,10 +468,12 @@ class Robot:
         The copy is built from the same text with the same ``ee_site`` and ``joints`` arguments,
         so the constructor makes the same changes (a site at a body, ranges of unlimited hinges)
         and compiles the same model. A Robot from :meth:`from_spec` pickles MuJoCo's XML of its
-        spec instead (six significant digits).
+        spec (six significant digits) and the compiled model itself, which the copy uses.
         """
-        source = self._source or ModelSource(self._spec.to_xml())
-        return (_unpickle, (source, self.ee_site, self._joints, self._xml is not None))
+        if self._source is not None:
+            return (_unpickle, (self._source, self.ee_site, self._joints, self._xml is not None))
+        source = ModelSource(self._spec.to_xml())
+        return (_unpickle, (source, self.ee_site, self._joints, False, self.model))
 
     # -- configurations -------------------------------------------------------------------------
 
@@ -593,9 +600,19 @@ class _Workspace(NamedTuple):
 
 
 def _unpickle(
-    source: ModelSource, ee_site: str, joints: tuple[str, ...] | None, verbatim: bool
+    source: ModelSource,
+    ee_site: str,
+    joints: tuple[str, ...] | None,
+    verbatim: bool,
+    model: mujoco.MjModel | None = None,
 ) -> Robot:
-    """The Robot that :meth:`Robot.__reduce__` describes."""
+    """The Robot that :meth:`Robot.__reduce__` describes.
+
+    With ``model`` (a :meth:`Robot.from_spec` robot's), ``source`` is MuJoCo's XML of the spec:
+    the copy keeps no source, so that it pickles the same way again.
+    """
+    if model is not None:
+        return Robot(source.parse(), ee_site, joints, model=model)
     return Robot(source.parse(), ee_site, joints, source.text if verbatim else None, source)
 
 

@@ -6,6 +6,7 @@ import copy
 import pickle
 import shutil
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -82,13 +83,32 @@ def test_a_file_robot_is_rebuilt_from_the_pickled_text_not_the_edited_file(tmp_p
     _assert_same_kinematics(robot, pickle.loads(payload), samples=5)
 
 
-def test_a_spec_robot_pickles_to_six_significant_digits() -> None:
-    arm = robots.get("baxter")
-    robot = Robot.from_spec(arm.spec, ee_site="ee")
+def _long_digits_spec_robot() -> Robot:
+    """A Robot from a spec whose numbers need more than six significant digits."""
+    spec = robots.get("panda").spec
+    joint = spec.joints[1]
+    joint.range = [joint.range[0] + 1.234567891e-4, joint.range[1] - 9.87654321e-5]
+    spec.bodies[2].pos = spec.bodies[2].pos + np.array([1.23456789e-4, 0.0, -9.87654321e-5])
+    return Robot.from_spec(spec, ee_site="ee")
+
+
+def test_a_spec_robot_pickles_its_model_bit_for_bit() -> None:
+    robot = _long_digits_spec_robot()
     twin = pickle.loads(pickle.dumps(robot))
-    q = (arm.lower + arm.upper) / 2.0
-    np.testing.assert_allclose(twin.fk(q), robot.fk(q), atol=1e-5)
+    np.testing.assert_array_equal(twin.lower, robot.lower)
+    np.testing.assert_array_equal(twin.upper, robot.upper)
+    np.testing.assert_array_equal(twin.model.body_pos, robot.model.body_pos)
+    _assert_same_kinematics(robot, twin, samples=5)
+    # a copy of the copy too (a Ray actor may pickle what it received)
+    _assert_same_kinematics(robot, pickle.loads(pickle.dumps(twin)), samples=5)
     assert twin.names == robot.names
+
+
+def test_the_six_digit_xml_alone_would_not_be_exact() -> None:
+    robot = _long_digits_spec_robot()
+    rebuilt = Robot.from_spec(mujoco.MjSpec.from_string(robot.to_mjcf()), ee_site="ee")
+    assert not np.array_equal(rebuilt.upper, robot.upper)
+    assert not np.array_equal(rebuilt.model.body_pos, robot.model.body_pos)
 
 
 def test_a_pickle_whose_text_cannot_be_parsed_names_the_file(tmp_path) -> None:
