@@ -659,7 +659,7 @@ def _bench_command(
     p = bench_sub.add_parser(name, help=help)
     p.add_argument("--out", default="results", help="output folder (default: results)")
     if cases is not None:
-        p.add_argument("--cases", type=int, default=cases[0], help=cases[1])
+        p.add_argument("--cases", type=_positive_int, default=cases[0], help=cases[1])
     p.add_argument("--quick", action="store_true", help="a few cases, for a smoke test")
     p.set_defaults(func=func)
     return p

@@ -3,9 +3,11 @@
 import json
 
 import numpy as np
+import pytest
 
 from sclerp_qp import robots
 from sclerp_qp.apps.bench import reach
+from sclerp_qp.errors import InvalidInputError
 
 
 def test_pressed_goals_are_inside_the_limits_with_the_drawn_joints_on_them():
@@ -19,6 +21,12 @@ def test_pressed_goals_are_inside_the_limits_with_the_drawn_joints_on_them():
         assert np.all(q_start >= robot.lower) and np.all(q_start <= robot.upper)
     again = reach.pressed_goal(robot, "panda", 3)
     np.testing.assert_array_equal(again[1], reach.pressed_goal(robot, "panda", 3)[1])
+
+
+def test_no_cases_is_an_error_naming_the_count(tmp_path):
+    with pytest.raises(InvalidInputError, match="cases must be >= 1, got 0"):
+        reach.run(out_dir=tmp_path, cases=0)
+    assert not list(tmp_path.iterdir())
 
 
 def test_quick_run_finds_every_goal_and_writes_its_table(tmp_path, capsys):

@@ -3,9 +3,17 @@
 import json
 
 import numpy as np
+import pytest
 
 from sclerp_qp import robots
 from sclerp_qp.apps.bench import timing
+from sclerp_qp.errors import InvalidInputError
+
+
+def test_no_cases_is_an_error_not_an_empty_table(tmp_path):
+    with pytest.raises(InvalidInputError, match="cases must be >= 1, got 0"):
+        timing.run(out_dir=tmp_path, cases=0)
+    assert not list(tmp_path.iterdir())
 
 
 def test_quick_run_writes_table(tmp_path, capsys):

@@ -319,6 +319,9 @@ PLAN = ["plan", "--robot", "scara", "--start", "0,0,0.1,0"]
         ),
         (["door", "--dt", "-0.01"], "dt (--dt) must be a positive number of seconds"),
         (["plan", "--robot", "scara"], "the following arguments are required: --start, --goal"),
+        (["bench", "timing", "--cases", "0"], "argument --cases: must be >= 1, got 0"),
+        (["bench", "reach", "--cases", "-3"], "argument --cases: must be >= 1, got -3"),
+        (["bench", "plan", "--cases", "many"], "argument --cases: must be a positive integer"),
     ],
 )
 def test_bad_input_exits_2_with_one_line(argv, message, capsys):

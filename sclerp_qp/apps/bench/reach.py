@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...errors import InvalidInputError
 from ...geometry.so3 import rotation_angle
 from ...ik.multistart import find_goal_configurations
 from ...planning.options import PlanOptions
@@ -97,6 +98,8 @@ def _reaches(robot: Robot, q: np.ndarray, T_goal: np.ndarray) -> bool:
 def run(out_dir: str | Path = "results", cases: int = 250, quick: bool = False) -> str:
     """Run the benchmark, write ``bench_reach.md`` and ``.json`` to ``out_dir``; the table."""
     count = QUICK_CASES if quick else cases
+    if count < 1:
+        raise InvalidInputError(f"cases must be >= 1, got {cases}")
     defaults = PlanOptions()
     bar = CaseBar("bench reach", count * len(ARMS))
     t0 = time.perf_counter()

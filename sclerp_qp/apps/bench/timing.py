@@ -26,6 +26,7 @@ import toppra
 import toppra.algorithm
 import toppra.constraint
 
+from ...errors import InvalidInputError
 from ...planning.planner import plan, plan_sequence
 from ...robot import bundled as robots
 from ...timing import time_parameterize
@@ -154,6 +155,8 @@ def run(out_dir: str | Path = "results", cases: int = 20, quick: bool = False) -
         The markdown table.
     """
     cases = 3 if quick else cases
+    if cases < 1:
+        raise InvalidInputError(f"cases must be >= 1, got {cases}")
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     rows_out, record = [], {}
     bar = CaseBar("bench timing", len(robots.BUNDLED) * cases)
