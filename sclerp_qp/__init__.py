@@ -34,6 +34,7 @@ from .geometry.screw import (
 from .ik.collision import ObstacleAvoidance
 from .planning.backends import BACKENDS
 from .planning.batch import plan_many
+from .planning.optimizer_options import OptimizerOptions
 from .planning.options import PlanOptions, Progress
 from .planning.planner import METHODS, plan, plan_sequence
 from .planning.result import LimitViolation, PlanResult, Repair, Status
@@ -59,6 +60,7 @@ __all__ = [
     "LimitViolation",
     "MissingDependencyError",
     "ObstacleAvoidance",
+    "OptimizerOptions",
     "PlanOptions",
     "PlanResult",
     "Progress",

@@ -14,6 +14,7 @@ from ..geometry.screw import get_schedule
 from ..ik.solvers import check_solver
 from ..ik.weights import QpWeights
 from ..robot.obstacles import check_obstacles
+from .optimizer_options import OptimizerOptions
 from .result import Repair
 
 DEFAULT_REPAIRS: tuple[str, ...] = ("null_space", "damped", "blend", "path", "joint_space")
@@ -50,6 +51,9 @@ class PlanOptions:
         beta: The step gain of ``pinv`` (the seed: 1).
         repair: Whether ``qp`` may repair a path the limits block.
         repairs: Which repairs ``qp`` tries, in order (names of :class:`Repair` members).
+        path_optimizer: The options of the ``path`` repair's whole-path optimiser
+            (:class:`~sclerp_qp.OptimizerOptions`): fewer candidates (``prescreen``, ``keep``) or
+            iterations plan a repaired move faster and, on some cases, farther from the screw.
         ik_samples: Random starts of the multi-start IK the repairs use (escalated before a goal
             is called unreachable).
         seed: Seed of the random starts, for reproducible plans.
@@ -78,6 +82,7 @@ class PlanOptions:
     beta: float = 1.0
     repair: bool = True
     repairs: tuple[str, ...] = DEFAULT_REPAIRS
+    path_optimizer: OptimizerOptions = field(default_factory=OptimizerOptions)
     ik_samples: int = 12
     seed: int = 0
     weights: QpWeights = field(default_factory=QpWeights)
@@ -95,6 +100,11 @@ class PlanOptions:
         check_int(self.ik_samples, "ik_samples", minimum=0)
         check_int(self.seed, "seed", minimum=0)
         check_bool(self.repair, "repair")
+        if not isinstance(self.path_optimizer, OptimizerOptions):
+            raise InvalidInputError(
+                "path_optimizer must be a sclerp_qp.OptimizerOptions, got "
+                f"{type(self.path_optimizer).__name__}"
+            )
         if not isinstance(self.weights, QpWeights):
             raise InvalidInputError(
                 f"weights must be a sclerp_qp.QpWeights, got {type(self.weights).__name__}"

@@ -51,7 +51,6 @@ import functools
 import itertools
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -72,6 +71,7 @@ from ..ik.qp import QpWeights, qp_step
 from ..robot.kinematic import Kinematic
 from ..robot.poe import batch_kinematics
 from .evaluate import combined_deviations, screw_deviation
+from .optimizer_options import SOLVERS, OptimizerOptions  # noqa: F401  (SOLVERS: re-exported)
 from .tracker import joint_line
 
 RowConstraints = Callable[[NDArray], "tuple[NDArray, NDArray] | None"]
@@ -172,61 +172,6 @@ class OptimizedPath(NamedTuple):
     deviation_orientation: float
     candidate: int
     qp_solves: int
-
-
-@dataclass(frozen=True)
-class OptimizerOptions:
-    """Knobs of :func:`optimize_path`; the defaults are what was measured.
-
-    Attributes:
-        waypoints: The fewest rows K of a refined path (more when a candidate's joint travel needs
-            them at 70% of the step bound).
-        coarsening: Screening uses ``K / coarsening`` waypoints and ``coarsening`` times the step.
-        prescreen: How many candidates, those with the smallest largest error as given, are
-            screened.
-        screen_iterations: SQP iterations of each candidate at the coarse resolution.
-        keep: How many of the best screened candidates are refined.
-        iterations: SQP iterations of a refined candidate.
-        trust_region: The initial trust-region radius on each joint (rad or m); tau gets half.
-        mean_weight: Weight of the mean squared row error beside the largest one (the weight of
-            ``|W e_k|^2`` is ``mean_weight / (K s)``, s the current largest error).
-        smooth_weight: Weight of the squared second differences of the rows, times ``s``
-            (m/rad^2 per metre of error), so that it stays small beside the deviation.
-        goal_weight: Weight of the last row's squared pose error, over ``s``; the polish of
-            :func:`optimize_path` closes what is left.
-        stall: A candidate's SQP stops once two iterations have lowered its largest error by
-            less than this fraction of it (0: run every iteration).
-        solver: The QP backend, one of :data:`SOLVERS`: ``"auto"`` (PIQP if installed, else
-            OSQP), ``"piqp"`` (OSQP if PIQP is missing or fails on a candidate) or ``"osqp"``.
-    """
-
-    waypoints: int = 100
-    coarsening: int = 4
-    prescreen: int = 6
-    screen_iterations: int = 6
-    keep: int = 2
-    iterations: int = 15
-    trust_region: float = 0.3
-    mean_weight: float = 0.3
-    smooth_weight: float = 0.1
-    goal_weight: float = 100.0
-    stall: float = 0.005
-    solver: str = "auto"
-
-    def __post_init__(self) -> None:
-        if self.solver not in SOLVERS:
-            raise InvalidInputError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
-        for name in ("waypoints", "coarsening", "prescreen", "keep"):
-            if getattr(self, name) < 1:
-                raise InvalidInputError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if self.screen_iterations < 0 or self.iterations < 0:
-            raise InvalidInputError("screen_iterations and iterations must be >= 0")
-        if not (np.isfinite(self.stall) and self.stall >= 0.0):
-            raise InvalidInputError(f"stall must be a number >= 0, got {self.stall!r}")
-        for name in ("trust_region", "mean_weight", "smooth_weight", "goal_weight"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0.0):
-                raise InvalidInputError(f"{name} must be a positive number, got {value!r}")
 
 
 # --- initial paths ----------------------------------------------------------------------------
@@ -546,9 +491,6 @@ _FINE_MIN_RADIUS = 0.03  # the smallest trust region a refined path starts with
 
 # --- QP backends ------------------------------------------------------------------------------
 
-SOLVERS = ("auto", "piqp", "osqp")
-"""The optimiser's QP backends: ``"auto"`` is PIQP when it is installed, else OSQP."""
-
 
 class _QpBackend:
     """One candidate's QP solver: set up on the first QP (or a new pattern), then updated.
@@ -694,7 +636,7 @@ def piqp_available() -> bool:
 
 
 def _backend(solver: str) -> _QpBackend:
-    """A fresh backend for one candidate (``solver`` one of :data:`SOLVERS`)."""
+    """A fresh backend for one candidate (``solver`` one of :data:`~.optimizer_options.SOLVERS`)."""
     if solver == "osqp" or not piqp_available():
         return _OsqpBackend()
     return _FallbackBackend(_PiqpBackend())

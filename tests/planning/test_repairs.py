@@ -82,3 +82,47 @@ def test_an_on_screw_path_reports_no_forced_deviation():
     q_start = np.array([0.3, -0.5, 0.2, 1.2, 0.1, 0.4, 0.0])
     res = sq.plan(robot, q_start, robot.fk(q_start + 0.1))
     assert res.repair is sq.Repair.NONE and res.screw_leaves_reach is None
+
+
+def test_the_path_repair_runs_with_the_users_optimizer_options(monkeypatch):
+    import sclerp_qp.planning.repairs.path as path_repair
+
+    robot, case = _blocked_case()
+    seen = []
+    original = path_repair.optimize_path
+
+    def spy(problem, q_start, initial, options=None, **kwargs):
+        seen.append(options)
+        return original(problem, q_start, initial, options, **kwargs)
+
+    monkeypatch.setattr(path_repair, "optimize_path", spy)
+    light = sq.OptimizerOptions(prescreen=2, keep=1, iterations=4)
+    res = sq.plan(robot, case.q_start, case.T_goal, repairs=("path",), path_optimizer=light)
+    assert seen == [light]
+    assert res.repair is sq.Repair.PATH and res.success, res.message
+    T = robot.fk(res.q[-1])
+    assert np.linalg.norm(T[:3, 3] - case.T_goal[:3, 3]) <= 1e-4
+    assert all(_inside(robot, q) for q in res.q)
+    assert np.max(np.abs(np.diff(res.q, axis=0))) <= 0.1 + 1e-12
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        ({"keep": 1}, "path_optimizer must be a sclerp_qp.OptimizerOptions, got dict"),
+        (None, "path_optimizer must be a sclerp_qp.OptimizerOptions, got NoneType"),
+    ],
+)
+def test_path_optimizer_options_of_the_wrong_type_are_refused(value, message):
+    robot = sq.robots.baxter()
+    with pytest.raises(sq.InvalidInputError, match=message):
+        sq.plan(robot, np.zeros(7), robot.fk(np.full(7, 0.1)), path_optimizer=value)
+
+
+def test_bad_optimizer_option_values_name_the_field():
+    with pytest.raises(sq.InvalidInputError, match="keep must be an integer >= 1, got 0"):
+        sq.OptimizerOptions(keep=0)
+    with pytest.raises(sq.InvalidInputError, match=r"iterations must be an integer >= 0, got 2\.5"):
+        sq.OptimizerOptions(iterations=2.5)
+    with pytest.raises(sq.InvalidInputError, match="trust_region must be a positive number"):
+        sq.OptimizerOptions(trust_region=float("inf"))

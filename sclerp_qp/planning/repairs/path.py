@@ -56,7 +56,9 @@ class PathRepair:
             if branch is not None:
                 starts.append(branch)
         # The planner measures the chosen path itself: no separate deviations here.
-        best = optimize_path(path, problem.q_start, starts, separate_deviations=False)
+        best = optimize_path(
+            path, problem.q_start, starts, opts.path_optimizer, separate_deviations=False
+        )
         if best is None or not best.reached:
             solves = 0 if best is None else best.qp_solves
             return Candidate([problem.q_start.copy()], self.kind, solves, False)
