@@ -84,11 +84,11 @@ DISTINCT = 0.5
 
 SLACK = 5.0
 """An edge may move ``SLACK`` times the rows the optimiser gives a stretch of the screw on
-average, ``waypoints / (LAYERS - 1)`` (its default
-:attr:`~sclerp_qp.planning.path_optimizer.OptimizerOptions.waypoints`); generous, because the
-optimiser spaces its rows by joint travel, not by tau (near a singularity a short stretch of the
-screw takes a long joint motion: the SCARA's elbow near full stretch, measured 8.4 steps in
-1/30)."""
+average, ``waypoints / (LAYERS - 1)`` (the optimiser's
+:attr:`~sclerp_qp.OptimizerOptions.waypoints`, from ``PlanOptions.path_optimizer``); generous,
+because the optimiser spaces its rows by joint travel, not by tau (near a singularity a short
+stretch of the screw takes a long joint motion: the SCARA's elbow near full stretch, measured
+8.4 steps in 1/30)."""
 
 FRACTIONS = np.arange(1, 8) / 8.0
 """Points of an edge's joint line whose distance from the screw is its error."""
@@ -104,6 +104,7 @@ def branch_path(
     rng: np.random.Generator,
     layers: int = LAYERS,
     draws: int = DRAWS,
+    waypoints: int = OptimizerOptions.waypoints,
 ) -> NDArray | None:
     """The branch graph's starting path (N, n) from ``q_start`` to a configuration at ``T_goal``.
 
@@ -114,6 +115,7 @@ def branch_path(
         rng: Random starts.
         layers: Sampled screw poses (>= 2).
         draws: Random starts per layer.
+        waypoints: The optimiser's waypoints ``K`` (the edge budget's scale).
 
     Returns:
         The rows, or None when the robot has no PoE chain or no path joins the layers.
@@ -183,7 +185,7 @@ def branch_path(
         if index.size:
             merge(index, *solve(index, np.vstack([q for _, q in jobs]), SWEEP))
     travel, edge = _edges(problem, chain, nodes, taus)
-    path = _best_path(nodes, travel, edge, SLACK * OptimizerOptions.waypoints / last, on_screw)
+    path = _best_path(nodes, travel, edge, SLACK * waypoints / last, on_screw)
     if path is None:  # the layers join only by a longer move: judged by its points alone
         path = _best_path(nodes, travel, edge, np.inf, on_screw)
     if path is None:

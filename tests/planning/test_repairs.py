@@ -95,10 +95,19 @@ def test_the_path_repair_runs_with_the_users_optimizer_options(monkeypatch):
         seen.append(options)
         return original(problem, q_start, initial, options, **kwargs)
 
+    branch_waypoints = []
+    original_branch = path_repair.branch_path
+
+    def branch_spy(*args, **kwargs):
+        branch_waypoints.append(kwargs.get("waypoints"))
+        return original_branch(*args, **kwargs)
+
     monkeypatch.setattr(path_repair, "optimize_path", spy)
-    light = sq.OptimizerOptions(prescreen=2, keep=1, iterations=4)
+    monkeypatch.setattr(path_repair, "branch_path", branch_spy)
+    light = sq.OptimizerOptions(waypoints=60, prescreen=2, keep=1, iterations=4)
     res = sq.plan(robot, case.q_start, case.T_goal, repairs=("path",), path_optimizer=light)
     assert seen == [light]
+    assert branch_waypoints == [60]  # the branch graph's edge budget scales with them
     assert res.repair is sq.Repair.PATH and res.success, res.message
     T = robot.fk(res.q[-1])
     assert np.linalg.norm(T[:3, 3] - case.T_goal[:3, 3]) <= 1e-4

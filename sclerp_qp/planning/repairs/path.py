@@ -52,7 +52,9 @@ class PathRepair:
         starts += [np.array(c.rows) for c in problem.tried]
         if not ctx.guarded:  # the graph ignores extra rows (obstacles, user limits)
             rng = np.random.default_rng(opts.seed)
-            branch = branch_path(path, problem.q_start, [g.q for g in problem.goals], rng)
+            goals = [g.q for g in problem.goals]
+            waypoints = opts.path_optimizer.waypoints
+            branch = branch_path(path, problem.q_start, goals, rng, waypoints=waypoints)
             if branch is not None:
                 starts.append(branch)
         # The planner measures the chosen path itself: no separate deviations here.
