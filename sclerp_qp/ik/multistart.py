@@ -202,11 +202,23 @@ def solve_from(
             robot, T_goal, q0, 0.1 * tol[0], 0.1 * tol[1], solver=solver, row_qp=row, **ik
         )
         attempts.append(sol)
-        if sol.reaches(*tol) and not any(np.abs(sol.q - s.q).max() < 1e-3 for s in solutions):
-            solutions.append(sol)
-            if len(solutions) >= enough:
-                break
+        if _add_distinct(sol, solutions, tol) and len(solutions) >= enough:
+            break
     return attempts
+
+
+def _add_distinct(sol: IkSolution, solutions: list[IkSolution], tol: tuple[float, float]) -> bool:
+    """Append ``sol`` to ``solutions`` if it reaches the goal within ``tol`` and differs from each
+    of them by 1e-3 or more on some joint; whether it was appended."""
+    if sol.reaches(*tol) and not any(np.abs(sol.q - s.q).max() < 1e-3 for s in solutions):
+        solutions.append(sol)
+        return True
+    return False
+
+
+def _closest(attempts: Sequence[IkSolution], count: int) -> list[NDArray]:
+    """The configurations of the ``count`` attempts of smallest error."""
+    return [a.q for a in sorted(attempts, key=IkSolution.error.fget)[:count]]
 
 
 def _solve_batched(
@@ -242,8 +254,7 @@ def _solve_batched(
     for sol in sorted(attempts, key=IkSolution.error.fget):
         if len(solutions) >= 4:
             break
-        if sol.reaches(*tol) and not any(np.abs(sol.q - s.q).max() < 1e-3 for s in solutions):
-            solutions.append(sol)
+        _add_distinct(sol, solutions, tol)
     return attempts
 
 
@@ -307,12 +318,11 @@ def find_goal_configurations(
         stage2 += [rng.uniform(robot.lower, robot.upper) for _ in range(draws)]
         attempts += solve_from(robot, T_goal, stage2, tol, solver, 4, solutions)
     if not solutions:
-        stage3 = [a.q for a in sorted(attempts, key=IkSolution.error.fget)[:4]]
+        stage3 = _closest(attempts, 4)
         attempts += solve_from(
             robot, T_goal, stage3, tol, solver, 1, solutions, max_iterations=500, patience=500
         )
     if not solutions:
-        stage4 = [a.q for a in sorted(attempts, key=IkSolution.error.fget)[:4]]
-        attempts += _solve_batched(robot, T_goal, stage4, rng, tol, solutions)
+        attempts += _solve_batched(robot, T_goal, _closest(attempts, 4), rng, tol, solutions)
     closest = solutions[0] if solutions else min(attempts, key=IkSolution.error.fget)
     return GoalSearch(solutions, closest, len(attempts))
