@@ -488,6 +488,13 @@ def _bench_obstacles(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_bound(args: argparse.Namespace) -> int:
+    from .bench import bound
+
+    bound.run(out_dir=args.out, cases=args.cases, quick=args.quick)
+    return 0
+
+
 def _bench_reach(args: argparse.Namespace) -> int:
     from .bench import reach
 
@@ -777,6 +784,11 @@ def build_parser() -> argparse.ArgumentParser:
     _bench_command(
         bench_sub, "reach", "goal IK on goals pressed against the joint limits: how many it misses",
         _bench_reach, cases=(250, "goals per arm"),
+    )  # fmt: skip
+    _bench_command(
+        bench_sub, "bound",
+        "SCARA global moves: the planner's deviation against a certified lower bound",
+        _bench_bound, cases=(100, "SCARA global cases"),
     )  # fmt: skip
     _bench_command(
         bench_sub, "obstacles", "random local moves with a ball in the way: pinv, qp, qp avoiding",
