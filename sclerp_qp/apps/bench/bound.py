@@ -12,8 +12,9 @@ at least the distance ``d(p_xy)`` of its plane position to the screw's plane tra
 ``p_xy(T(tau))``, tau in [0, 1]. Grid the box of the two joints' limits with spacing h (``cells``
 points a side) and let ``d_c`` be the distance of cell centre c's ``p_xy`` to the trace (its
 nearest of :data:`SCREW_SAMPLES` samples). A continuous joint path inside the limits visits an
-8-connected chain of cells from the start's cell to a cell of the goal (one whose centre lies
-within the slack of the goal's plane position), and at each it is within
+8-connected chain of cells from the start's cell to a goal cell (the cell of an inverse
+kinematics solution of the goal's plane position inside the limits: there are at most two, one an
+elbow sign), and at each it is within
 
 .. math::
 
@@ -42,6 +43,7 @@ under ``B - s``, impossible if the bound and the measure are right (must be 0).
 from __future__ import annotations
 
 import json
+import math
 import re
 import time
 from dataclasses import asdict, dataclass
@@ -122,9 +124,14 @@ def planar_bound(
     slack = (a1 + 2.0 * a2) * h / 2.0 + spacing / 2.0
     d = cKDTree(trace).query(p.reshape(-1, 2))[0].reshape(cells, cells)
 
-    start = (_cell(q_start[0], lo[0], h, cells), _cell(q_start[1], lo[1], h, cells))
-    to_goal = np.linalg.norm(p - T_goal[:2, 3], axis=-1)
-    goal = to_goal <= max(slack, float(to_goal.min()))
+    start = _cell(q_start[:2], lo, h, cells)
+    goal = np.zeros((cells, cells), dtype=bool)
+    for q_goal in _two_link_ik(T_goal[:2, 3], a1, a2, lo, hi):
+        goal[_cell(q_goal, lo, h, cells)] = True
+    if not goal.any():
+        raise InvalidInputError(
+            "the goal's plane position is reached by no shoulder and elbow angles inside the limits"
+        )
 
     def joined(t: float) -> bool:
         labels, _ = ndimage.label(d <= t, structure=_EIGHT)
@@ -146,8 +153,26 @@ def _plane_position(q1: NDArray, q2: NDArray, a1: float, a2: float) -> NDArray:
     )
 
 
-def _cell(q: float, lo: float, h: float, cells: int) -> int:
-    return int(np.clip(np.rint((q - lo) / h), 0, cells - 1))
+def _cell(q: NDArray, lo: NDArray, h: float, cells: int) -> tuple[int, int]:
+    """The grid cell holding the shoulder and elbow angles ``q`` (2,)."""
+    i, j = np.clip(np.rint((np.asarray(q) - lo) / h), 0, cells - 1).astype(int)
+    return int(i), int(j)
+
+
+def _two_link_ik(p: NDArray, a1: float, a2: float, lo: NDArray, hi: NDArray) -> list[NDArray]:
+    """The shoulder and elbow angles (both elbow signs) that put the tool at ``p`` (2,), those
+    inside ``[lo, hi]`` (the shoulder taken modulo 2 pi)."""
+    c2 = (p @ p - a1 * a1 - a2 * a2) / (2.0 * a1 * a2)
+    if abs(c2) > 1.0 + 1e-12:
+        return []
+    out = []
+    for q2 in {math.acos(min(1.0, max(-1.0, c2))), -math.acos(min(1.0, max(-1.0, c2)))}:
+        q1 = math.atan2(p[1], p[0]) - math.atan2(a2 * math.sin(q2), a1 + a2 * math.cos(q2))
+        q1 = lo[0] + (q1 - lo[0]) % (2.0 * math.pi)
+        q = np.array([q1, q2])
+        if np.all(q >= lo - 1e-12) and np.all(q <= hi + 1e-12):
+            out.append(q)
+    return out
 
 
 def _check_planar(robot: Robot, a1: float, a2: float) -> None:
