@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .._checks import check_int, check_positive, check_real
+from .._checks import check_bool, check_int, check_positive, check_real
 from ..errors import InvalidInputError
 
 SOLVERS = ("auto", "piqp", "osqp")
@@ -40,6 +40,9 @@ class OptimizerOptions:
             less than this fraction of it (0: run every iteration).
         solver: The QP backend, one of :data:`SOLVERS`: ``"auto"`` (PIQP if installed, else
             OSQP), ``"piqp"`` (OSQP if PIQP is missing or fails on a candidate) or ``"osqp"``.
+        position_pass: The path repair's second pass where its path leaves the screw in position
+            (:func:`~sclerp_qp.planning.path_optimizer.tighten_position`): nearer in position at
+            about the same combined deviation, for about a third more time on those cases.
     """
 
     waypoints: int = 100
@@ -54,12 +57,14 @@ class OptimizerOptions:
     goal_weight: float = 100.0
     stall: float = 0.005
     solver: str = "auto"
+    position_pass: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.solver, str) or self.solver not in SOLVERS:
             raise InvalidInputError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
         for name in ("waypoints", "coarsening", "prescreen", "keep"):
             check_int(getattr(self, name), name, minimum=1)
+        check_bool(self.position_pass, "position_pass")
         for name in ("screen_iterations", "iterations"):
             check_int(getattr(self, name), name, minimum=0)
         if check_real(self.stall, "stall") < 0.0:

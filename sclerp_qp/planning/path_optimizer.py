@@ -96,6 +96,8 @@ class PathProblem(NamedTuple):
         orientation_tolerance: And within this (rad).
         row_constraints: Extra rows ``G dq <= h`` on each row's displacement from the row before,
             evaluated there, or None.
+        orientation_weight: ``w`` of the optimised error ``c_k`` (m/rad): the reported measure's
+            0.1 by default; :func:`tighten_position` lowers it.
     """
 
     robot: Kinematic
@@ -107,6 +109,7 @@ class PathProblem(NamedTuple):
     position_tolerance: float = 1e-4
     orientation_tolerance: float = 1e-3
     row_constraints: RowConstraints | None = None
+    orientation_weight: float = ORIENTATION_WEIGHT
 
 
 def path_problem(
@@ -158,7 +161,8 @@ class OptimizedPath(NamedTuple):
             step within the bound exactly, and the extra rows (if any) verified on every step.
         reached: The last row is within both tolerances of ``T_goal``.
         deviation: The largest combined deviation of a row from the screw path, position plus
-            0.1 m/rad times orientation at the jointly nearest path point (m-equivalent).
+            ``orientation_weight`` (the problem's; 0.1 m/rad unless lowered) times orientation at
+            the jointly nearest path point (m-equivalent).
         deviation_position: The largest distance of a row's position from the screw path (m).
         deviation_orientation: The largest angle of a row's orientation from the path (rad).
         candidate: The index of the initial path it was optimised from.
@@ -314,7 +318,7 @@ def _distances_of(
     taus = np.linspace(0.0, 1.0, samples)
     path = problem.motion.at(taus)
     d = np.linalg.norm(path[None, :, :3, 3] - poses[:, None, :3, 3], axis=2)
-    d += ORIENTATION_WEIGHT * pairwise_rotation_angles(poses[:, :3, :3], path[:, :3, :3])
+    d += problem.orientation_weight * pairwise_rotation_angles(poses[:, :3, :3], path[:, :3, :3])
     return taus, np.split(d, np.cumsum([len(r) for r in paths])[:-1])
 
 
@@ -447,6 +451,72 @@ def optimize_path(
     return best._replace(qp_solves=solves)
 
 
+POSITION_PASS_WEIGHT = 0.02
+"""The orientation weight ``w`` (m/rad) of :func:`tighten_position`'s pass: low enough that the
+position leads, not zero, so that the orientation stays near the screw's where it can."""
+
+POSITION_PASS_SLACK = 0.05
+"""The most the position pass may raise the combined deviation, as a fraction of it."""
+
+
+def tighten_position(
+    problem: PathProblem,
+    q_start: ArrayLike,
+    first: OptimizedPath,
+    initial: Sequence[NDArray],
+    options: OptimizerOptions | None = None,
+    ceiling: float = math.inf,
+) -> OptimizedPath:
+    """``first``, or a path as far from the screw in the combined measure but nearer in position.
+
+    The combined measure ``c = |e_p| + 0.1 |e_w|`` leaves the position free wherever the largest
+    ``c`` is set by an orientation detour the limits force (a wrist that must unwind): rows away
+    from it may stray by up to that largest ``c``, e.g. 169 mm in position with the same
+    307 mm-eq that a path within 7 mm has (measured, Baxter). This pass optimises the initial
+    paths and ``first`` again with orientation weight :data:`POSITION_PASS_WEIGHT` and keeps the
+    result if it reaches the goal, is nearer in position (``p_2 < p_1``) and costs little in the
+    combined measure:
+
+    .. math::
+
+        c_2 \\le \\min(c_1 + \\min(p_1 - p_2, \\; s \\, c_1), \\; \\text{ceiling}),
+
+    with ``s`` = :data:`POSITION_PASS_SLACK` (the combined deviation rises by no more than the
+    position falls, nor by more than 5%); ``ceiling`` is e.g. the combined deviation of the other
+    repairs' paths, so that the result stays the best of those too. Every figure by FK.
+
+    Args:
+        problem: The path problem (its ``orientation_weight`` that of ``first``).
+        q_start: The start configuration.
+        first: :func:`optimize_path`'s result on ``initial``, reaching the goal.
+        initial: The initial paths.
+        options: The optimiser's options.
+        ceiling: The largest combined deviation a kept path may have (m-eq).
+
+    Returns:
+        The path kept, its ``deviation_position`` and ``deviation_orientation`` set, its
+        ``qp_solves`` those of both passes.
+    """
+    first = _with_screw_deviation(problem, first)
+    if first.deviation_position <= 2.0 * problem.position_tolerance:
+        return first  # on the screw in position: nothing to gain
+    low = problem._replace(orientation_weight=POSITION_PASS_WEIGHT)
+    second = optimize_path(low, q_start, [*initial, first.rows], options)
+    if second is None:
+        return first
+    solves = first.qp_solves + second.qp_solves
+    c2 = float(
+        combined_deviations(
+            _poses(problem.robot, second.rows), problem.motion.at(0.0), problem.T_goal
+        ).max()
+    )
+    p1, p2, c1 = first.deviation_position, second.deviation_position, first.deviation
+    allowed = min(c1 + min(p1 - p2, POSITION_PASS_SLACK * c1), ceiling)
+    if second.reached and p2 < p1 and c2 <= allowed:
+        return second._replace(deviation=c2, qp_solves=solves)
+    return first._replace(qp_solves=solves)
+
+
 def _waypoints(rows: NDArray, step: NDArray, minimum: int) -> int:
     """Rows K so that the path resampled to K rows moves at most 70% of ``step`` a row."""
     length = float(np.sum(np.max(np.abs(np.diff(rows, axis=0)) / step, axis=1)))
@@ -480,7 +550,6 @@ class _Terms(NamedTuple):
     C: NDArray  # (K, n + 1, n + 1) Gauss-Newton curvature of c_k (PSD)
 
 
-_W = np.array([1.0, 1.0, 1.0, ORIENTATION_WEIGHT, ORIENTATION_WEIGHT, ORIENTATION_WEIGHT])
 _EPS_P, _EPS_W = 1e-6, 1e-5  # smoothing of the norms' gradients at zero (m, rad)
 _MIN_SCALE = 2e-5  # the smallest error scale s the weights are relative to (m)
 _STEP_MARGIN = 0.995  # the QP keeps each step this fraction of the bound (OSQP's tolerance)
@@ -662,6 +731,7 @@ class _Sqp:
         tau: NDArray | None = None,
     ) -> None:
         self.problem, self.opts, self.q_start = problem, opts, q_start
+        self._W = np.repeat([1.0, problem.orientation_weight], 3)  # |W e_k| weighs e_k like c_k
         self.K, self.n = rows.shape
         self.step = _STEP_MARGIN * step_scale * problem.step
         self.Q = rows.copy()
@@ -715,10 +785,11 @@ class _Sqp:
         M[:, 3:, :n] = -np.swapaxes(Jl_inv, 1, 2) @ Jw  # J_r^-1(phi) = J_l^-1(phi)^T
         M[:, 3:, n] = (Jl_inv @ (Rt @ xi[:3])[:, :, None])[:, :, 0]
         c = np.linalg.norm(e[:, :3], axis=1)
-        c += ORIENTATION_WEIGHT * np.linalg.norm(e[:, 3:], axis=1)
+        w_r = self.problem.orientation_weight
+        c += w_r * np.linalg.norm(e[:, 3:], axis=1)
         g = np.zeros((K, n + 1))
         C = np.zeros((K, n + 1, n + 1))
-        for part, eps, w in ((slice(0, 3), _EPS_P, 1.0), (slice(3, 6), _EPS_W, ORIENTATION_WEIGHT)):
+        for part, eps, w in ((slice(0, 3), _EPS_P, 1.0), (slice(3, 6), _EPS_W, w_r)):
             # |e + M d| ~ |e| + u.M d + 0.5 d' M' (I - u u') M d / |e|, u = e / |e|
             ep, Mp = e[:, part], M[:, part]
             rho = np.sqrt(np.sum(ep**2, axis=1) + eps**2)
@@ -739,7 +810,7 @@ class _Sqp:
         return full[2:] - 2.0 * full[1:-1] + full[:-2]
 
     def _merit(self, terms: _Terms, Q: NDArray, violation: float, scale: float) -> float:
-        We = terms.e * _W
+        We = terms.e * self._W
         return float(
             terms.c.max()
             + 0.5 * np.sum(self._weights(scale) * np.sum(We**2, axis=1))
@@ -777,7 +848,7 @@ class _Sqp:
         b = n + 1
         nv = self.t_index + 1 + (K if G_rows is not None else 0)
         a = self._weights(scale)
-        WM = terms.M * _W[None, :, None]
+        WM = terms.M * self._W[None, :, None]
         H = a[:, None, None] * np.einsum("kij,kil->kjl", WM, WM)
         H += self.lam[:, None, None] * terms.C  # the Lagrangian's curvature of the largest rows
         H[:, np.arange(n), np.arange(n)] += 1e-4 * a[0]
@@ -789,7 +860,7 @@ class _Sqp:
         P_cols = np.concatenate([self._P_cols_bd, self._P_cols_s])
         P = self._matrix(("P", nv), P_rows, P_cols, P_vals, nv, nv)
         lin = np.zeros(nv)
-        grad = a[:, None] * np.einsum("kij,ki->kj", WM, terms.e * _W)
+        grad = a[:, None] * np.einsum("kij,ki->kj", WM, terms.e * self._W)
         # Smoothness: 0.5 s |D (Q + dQ) + d0|^2 with d0 the q_start column's part.
         r0 = self._second_differences(self.Q)
         gs = self.opts.smooth_weight * scale * np.asarray(self._Dt @ r0)
@@ -957,7 +1028,7 @@ class _Sqp:
         return float(
             max(float(c_lin.max()), 0.0)
             + 0.5 * float(np.einsum("k,kj,kjl,kl->", self.lam, delta, terms.C, delta))
-            + 0.5 * np.sum(self._weights(scale) * np.sum((e_lin * _W) ** 2, axis=1))
+            + 0.5 * np.sum(self._weights(scale) * np.sum((e_lin * self._W) ** 2, axis=1))
             + 0.5 * self.opts.smooth_weight * scale * np.sum(r**2)
             + _VIOLATION * slack
         )
@@ -1039,7 +1110,8 @@ def _finish(
     poses = _poses(problem.robot, rows)
     T_start = problem.motion.at(0.0)
     reached = _reaches(problem, rows[-1])
-    dev = float(combined_deviations(poses, T_start, problem.T_goal, ORIENTATION_WEIGHT).max())
+    w = problem.orientation_weight
+    dev = float(combined_deviations(poses, T_start, problem.T_goal, w).max())
     return OptimizedPath(rows, reached, dev, math.nan, math.nan, candidate, 0)
 
 

@@ -244,6 +244,7 @@ def _repair(
             continue
         deviation = _deviation(ctx, candidate, T_start, T_goal)
         problem.tried.append(candidate)
+        problem.tried_deviation = min(problem.tried_deviation, deviation)
         if deviation < best_deviation:
             best, best_deviation = candidate, deviation
         if deviation <= on_screw:

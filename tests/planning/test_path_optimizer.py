@@ -238,3 +238,66 @@ def test_a_qp_piqp_finds_infeasible_goes_to_osqp_alone(monkeypatch):
     x, y = backend.solve(P, q, A, lo, hi, 2, False, True)  # OSQP, for this QP alone
     assert np.allclose(x, [0.25, 0.25], atol=1e-3) and y[2] == pytest.approx(0.75, abs=1e-2)
     assert backend.name == "piqp" and not backend.failed
+
+
+def _figures(robot, case, rows):
+    """(position, combined) deviation of ``rows`` by FK; the rows checked inside the limits."""
+    assert np.all(rows >= robot.lower) and np.all(rows <= robot.upper)
+    assert np.max(np.abs(np.diff(rows, axis=0))) <= 0.1 + 1e-12
+    e = pose_error(robot.fk(rows[-1]), case.T_goal)
+    assert np.linalg.norm(e[:3]) <= 1e-4 and np.linalg.norm(e[3:]) <= 1e-3
+    poses = np.stack([robot.fk(q) for q in rows])
+    T_start = robot.fk(case.q_start)
+    return (
+        screw_deviation(poses, T_start, case.T_goal)[0],
+        combined_screw_deviation(poses, T_start, case.T_goal),
+    )
+
+
+def test_the_position_pass_takes_the_slack_out_of_a_forced_orientation_detour(baxter):
+    # Baxter's global case 70: the wrist must unwind (~3 rad off the screw's orientation, about
+    # 0.3 m-eq either way); with the combined measure alone the rows stray 169 mm in position.
+    case = make_cases(baxter, "baxter", "global", 71)[70]
+    off = sq.plan(
+        baxter, case.q_start, case.T_goal, path_optimizer=sq.OptimizerOptions(position_pass=False)
+    )
+    on = sq.plan(baxter, case.q_start, case.T_goal)
+    assert on.repair is sq.Repair.PATH and off.repair is sq.Repair.PATH
+    p_off, c_off = _figures(baxter, case, off.q)
+    p_on, c_on = _figures(baxter, case, on.q)
+    assert p_off > 0.1 and p_on < 0.2 * p_off
+    assert c_on <= min(c_off + (p_off - p_on), (1 + po.POSITION_PASS_SLACK) * c_off) + 1e-12
+
+
+def test_the_position_pass_keeps_a_path_on_the_screw_in_position():
+    robot = sq.robots.panda()
+    case = make_cases(robot, "panda", "local", 1)[0]
+    rows = np.array(
+        track(
+            PlanContext.of(robot, PlanOptions()), case.q_start, robot.fk(case.q_start), case.T_goal
+        ).rows
+    )
+    problem = po.path_problem(robot, case.q_start, case.T_goal)
+    p, c = _figures(robot, case, rows)
+    assert p <= 2 * problem.position_tolerance
+    path = po.OptimizedPath(rows, True, c, np.nan, np.nan, 0, 0)
+    kept = po.tighten_position(problem, case.q_start, path, [rows])
+    assert kept.rows is rows and kept.deviation_position == pytest.approx(p, rel=1e-12)
+
+
+def test_the_position_pass_never_exceeds_its_ceiling(baxter):
+    case = make_cases(baxter, "baxter", "global", 71)[70]
+    problem = po.path_problem(baxter, case.q_start, case.T_goal)
+    first = sq.plan(
+        baxter, case.q_start, case.T_goal, path_optimizer=sq.OptimizerOptions(position_pass=False)
+    )
+    rows = np.asarray(first.q)
+    c1 = _figures(baxter, case, rows)[1]
+    path = po.OptimizedPath(rows, True, c1, np.nan, np.nan, 0, 0)
+    kept = po.tighten_position(problem, case.q_start, path, [rows], ceiling=c1)
+    assert _figures(baxter, case, kept.rows)[1] <= c1 + 1e-12
+
+
+def test_the_position_pass_option_must_be_a_bool():
+    with pytest.raises(InvalidInputError, match="position_pass must be True or False, got 1"):
+        sq.OptimizerOptions(position_pass=1)

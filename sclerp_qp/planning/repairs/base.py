@@ -9,6 +9,7 @@ reached candidate closest to the screw and stops at the first one that lies on i
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import ClassVar, NamedTuple, Protocol
 
@@ -56,6 +57,7 @@ class RepairProblem:
         goals: Goal configurations inside the limits (and the extra constraints), nearest to
             ``q_start`` first (max-norm).
         tried: The reached candidates of the repairs run so far (initialisations for later ones).
+        tried_deviation: The least combined deviation (m-eq, by FK) among ``tried``.
     """
 
     ctx: PlanContext
@@ -65,6 +67,7 @@ class RepairProblem:
     blocked: Track
     goals: list[IkSolution]
     tried: list[Candidate] = field(default_factory=list)
+    tried_deviation: float = math.inf
 
 
 class RepairStrategy(Protocol):

@@ -8,7 +8,7 @@ import numpy as np
 
 from ...geometry.screw import ScrewMotion
 from ..branch_graph import branch_path
-from ..path_optimizer import PathProblem, initial_paths, optimize_path
+from ..path_optimizer import PathProblem, initial_paths, optimize_path, tighten_position
 from ..result import Repair
 from ..tracker import track
 from .base import Candidate, RepairProblem
@@ -22,7 +22,10 @@ class PathRepair:
     path (:mod:`sclerp_qp.planning.branch_graph`; without extra rows) and every path an
     earlier repair reached (so the result is never farther from the screw than theirs). Rows
     keep the joint limits, the step bound and the row QP's extra limits (user limits, obstacle
-    clearance) exactly.
+    clearance) exactly. Where the result leaves the screw in position, a second pass at a low
+    orientation weight looks for a path as far in the combined measure but nearer in position
+    (:func:`~sclerp_qp.planning.path_optimizer.tighten_position`; ``position_pass`` of
+    ``PlanOptions.path_optimizer``).
     """
 
     kind: ClassVar[Repair] = Repair.PATH
@@ -64,4 +67,8 @@ class PathRepair:
         if best is None or not best.reached:
             solves = 0 if best is None else best.qp_solves
             return Candidate([problem.q_start.copy()], self.kind, solves, False)
+        if opts.path_optimizer.position_pass:
+            best = tighten_position(
+                path, problem.q_start, best, starts, opts.path_optimizer, problem.tried_deviation
+            )
         return Candidate(list(best.rows), self.kind, best.qp_solves, True)
