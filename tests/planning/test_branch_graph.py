@@ -65,12 +65,14 @@ def test_branch_path_is_the_bottleneck_path():
 
 def test_branch_start_brings_scara_case_28_nearer_the_screw(scara, monkeypatch):
     """The SCARA's global case 28: without the branch start the path repair left the screw by
-    580 mm-eq (its shoulder winds the wrong way round), with it by 329 (measured)."""
+    580 mm-eq (its shoulder winds the wrong way round), with it by 329 (measured; both without
+    the position pass, which alone takes the first to 427)."""
     case = make_cases(scara, "scara", "global", 29)[28]
     T_start = scara.fk(case.q_start)
+    first_pass_only = sq.OptimizerOptions(position_pass=False)
 
     def deviation():
-        res = sq.plan(scara, case.q_start, case.T_goal)
+        res = sq.plan(scara, case.q_start, case.T_goal, path_optimizer=first_pass_only)
         assert res.success and res.repair == sq.Repair.PATH
         poses = np.stack([scara.fk(q) for q in res.q])
         return combined_screw_deviation(poses, T_start, case.T_goal)
