@@ -2,9 +2,27 @@
 
 from __future__ import annotations
 
+from datetime import datetime, timezone
 from pathlib import Path
 
 from ..atomic import atomic_path
+
+
+def bench_command(name: str, cases: int, quick: bool) -> str:
+    """The command line that reproduces a run: ``sclerp-qp bench NAME --quick | --cases N``."""
+    return f"sclerp-qp bench {name}" + (" --quick" if quick else f" --cases {cases}")
+
+
+def report_heading(title: str, command: str, seconds: float) -> str:
+    """A report's first lines: its title, then the command, today's date and the run's minutes."""
+    today = datetime.now(timezone.utc)
+    return f"# {title}\n\n`{command}` — {today:%Y-%m-%d}, {seconds / 60:.1f} min"
+
+
+def run_record(command: str, **fields: object) -> dict:
+    """A JSON record's head (the command, the time now, UTC) followed by ``fields``."""
+    date = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    return {"command": command, "date": date, **fields}
 
 
 def write_report(out_dir: str | Path, stem: str, markdown: str, json_text: str | None) -> Path:

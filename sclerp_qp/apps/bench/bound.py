@@ -47,7 +47,6 @@ import math
 import re
 import time
 from dataclasses import asdict, dataclass
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import NamedTuple
 
@@ -62,7 +61,7 @@ from ...robot import bundled as robots
 from ...robot.robot import Robot
 from . import plan as bench_plan
 from ._progress import CaseBar
-from ._report import write_report
+from ._report import bench_command, report_heading, run_record, write_report
 from ._table import markdown_table
 
 CELLS = 501
@@ -255,21 +254,16 @@ def run(out_dir: str | Path = "results", cases: int = 100, quick: bool = False) 
     table = markdown_table(SUMMARY_COLUMNS, [_summary_cells(rows)], text_columns=0)
     gaps = [r for r in rows if r.qp > r.bottleneck + AT_BOUND]
     gap_table = markdown_table(GAP_COLUMNS, [_gap_cells(r) for r in gaps], text_columns=1)
-    command = "sclerp-qp bench bound" + (" --quick" if quick else f" --cases {cases}")
+    command = bench_command("bound", cases, quick)
+    heading = report_heading("SCARA global moves against a certified lower bound", command, seconds)
     markdown = (
-        f"# SCARA global moves against a certified lower bound\n\n`{command}` — "
-        f"{datetime.now(timezone.utc):%Y-%m-%d}, {seconds / 60:.1f} min\n\n{_doc()}\n\n"
-        f"{table}\n\nCases above the bound (the planner's deviation more than 1 mm over B):\n\n"
+        f"{heading}\n\n{_doc()}\n\n{table}\n\n"
+        "Cases above the bound (the planner's deviation more than 1 mm over B):\n\n"
         f"{gap_table if gaps else 'none.'}\n"
     )
-    record = {
-        "command": command,
-        "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-        "cases": count,
-        "cells": CELLS,
-        "seconds": round(seconds, 1),
-        "rows": [asdict(r) for r in rows],
-    }
+    record = run_record(
+        command, cases=count, cells=CELLS, seconds=round(seconds, 1), rows=[asdict(r) for r in rows]
+    )
     write_report(out_dir, "bench_bound", markdown, json.dumps(record, indent=2) + "\n")
     print(table)
     return table

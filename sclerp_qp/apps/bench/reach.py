@@ -22,7 +22,6 @@ import json
 import time
 import zlib
 from dataclasses import asdict, dataclass
-from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
@@ -34,7 +33,7 @@ from ...planning.options import PlanOptions
 from ...robot import bundled as robots
 from ...robot.robot import Robot
 from ._progress import CaseBar
-from ._report import write_report
+from ._report import bench_command, report_heading, run_record, write_report
 from ._table import markdown_table
 
 ARMS = ("baxter", "panda", "scara", "ur5e")
@@ -152,21 +151,15 @@ def run(out_dir: str | Path = "results", cases: int = 250, quick: bool = False) 
     table = markdown_table(COLUMNS, [_cells(r) for r in rows], text_columns=1)
     total = sum(r.goals for r in rows)
     missed_all = sum(r.missed for r in rows)
-    command = "sclerp-qp bench reach" + (" --quick" if quick else f" --cases {cases}")
+    command = bench_command("reach", cases, quick)
     summary = (
         f"{missed_all} of {total} goals missed (target 0); "
         f"{sum(r.wrong for r in rows)} wrong configurations returned."
     )
-    markdown = (
-        f"# Goal IK on goals pressed against the limits\n\n`{command}` — "
-        f"{datetime.now(timezone.utc):%Y-%m-%d}, {seconds / 60:.1f} min\n\n{_doc()}\n\n"
-        f"{table}\n\n{summary}\n"
-    )
+    heading = report_heading("Goal IK on goals pressed against the limits", command, seconds)
+    markdown = f"{heading}\n\n{_doc()}\n\n{table}\n\n{summary}\n"
     record = {
-        "command": command,
-        "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-        "cases_per_arm": count,
-        "seconds": round(seconds, 1),
+        **run_record(command, cases_per_arm=count, seconds=round(seconds, 1)),
         "rows": [asdict(r) for r in rows],
         "misses": misses,
     }
