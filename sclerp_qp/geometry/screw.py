@@ -108,7 +108,7 @@ class ScrewMotion:
 
     def dual_quaternion_at(self, tau: ArrayLike) -> NDArray:
         """``A(τ) = A_start ⊗ exp(τ ξ)``, (8,) or (k, 8); continuous in ``τ`` (no sign flips)."""
-        return self._coefficients(tau) @ self._B
+        return np.einsum("...i,ij->...j", self._coefficients(tau), self._B)  # as in :meth:`at`
 
     def at(self, tau: ArrayLike) -> NDArray:
         """The pose ``T(τ)``: (4, 4) for a scalar ``tau``, (k, 4, 4) for an array of k values.
@@ -117,7 +117,9 @@ class ScrewMotion:
         """
         c = self._coefficients(tau)
         cc = (c[..., :, None] * c[..., None, :]).reshape(*c.shape[:-1], 16)
-        return (cc @ self._N).reshape(*c.shape[:-1], 4, 4)
+        # einsum, not BLAS: the poses do not depend on BLAS's thread count (a (k, 16) x (16, 16)
+        # product split over threads gave other last digits), so a plan is the same in any worker
+        return np.einsum("...i,ij->...j", cc, self._N).reshape(*c.shape[:-1], 4, 4)
 
     def pose_at(self, tau: ArrayLike) -> tuple[NDArray, NDArray]:
         """Position ``p(τ)`` (..., 3) and unit quaternion ``Q(τ)`` (..., 4), continuous in ``τ``."""
