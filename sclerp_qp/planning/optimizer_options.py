@@ -42,7 +42,7 @@ class OptimizerOptions:
             OSQP), ``"piqp"`` (OSQP if PIQP is missing or fails on a candidate) or ``"osqp"``.
         position_pass: The path repair's second pass where its path leaves the screw in position
             (:func:`~sclerp_qp.planning.path_optimizer.tighten_position`): nearer in position at
-            about the same combined deviation, for about a third more time on those cases.
+            about the same combined deviation, for 25 to 50% more time on those cases (measured).
     """
 
     waypoints: int = 100

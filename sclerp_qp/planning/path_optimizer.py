@@ -505,11 +505,7 @@ def tighten_position(
     if second is None:
         return first
     solves = first.qp_solves + second.qp_solves
-    c2 = float(
-        combined_deviations(
-            _poses(problem.robot, second.rows), problem.motion.at(0.0), problem.T_goal
-        ).max()
-    )
+    c2 = _combined_deviation(problem, second.rows, ORIENTATION_WEIGHT)
     p1, p2, c1 = first.deviation_position, second.deviation_position, first.deviation
     allowed = min(c1 + min(p1 - p2, POSITION_PASS_SLACK * c1), ceiling)
     if second.reached and p2 < p1 and c2 <= allowed:
@@ -1107,12 +1103,15 @@ def _finish(
     rows = _verify_rows(problem, rows)
     if rows is None:
         return None
+    dev = _combined_deviation(problem, rows, problem.orientation_weight)
+    return OptimizedPath(rows, _reaches(problem, rows[-1]), dev, math.nan, math.nan, candidate, 0)
+
+
+def _combined_deviation(problem: PathProblem, rows: NDArray, weight: float) -> float:
+    """The largest combined deviation of ``rows`` from the screw (m-eq, by FK), orientation
+    weighted by ``weight`` (m/rad)."""
     poses = _poses(problem.robot, rows)
-    T_start = problem.motion.at(0.0)
-    reached = _reaches(problem, rows[-1])
-    w = problem.orientation_weight
-    dev = float(combined_deviations(poses, T_start, problem.T_goal, w).max())
-    return OptimizedPath(rows, reached, dev, math.nan, math.nan, candidate, 0)
+    return float(combined_deviations(poses, problem.motion.at(0.0), problem.T_goal, weight).max())
 
 
 def _with_screw_deviation(problem: PathProblem, path: OptimizedPath) -> OptimizedPath:

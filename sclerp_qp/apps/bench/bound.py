@@ -164,8 +164,9 @@ def _two_link_ik(p: NDArray, a1: float, a2: float, lo: NDArray, hi: NDArray) -> 
     c2 = (p @ p - a1 * a1 - a2 * a2) / (2.0 * a1 * a2)
     if abs(c2) > 1.0 + 1e-12:
         return []
+    elbow = math.acos(min(1.0, max(-1.0, c2)))
     out = []
-    for q2 in {math.acos(min(1.0, max(-1.0, c2))), -math.acos(min(1.0, max(-1.0, c2)))}:
+    for q2 in {elbow, -elbow}:
         q1 = math.atan2(p[1], p[0]) - math.atan2(a2 * math.sin(q2), a1 + a2 * math.cos(q2))
         q1 = lo[0] + (q1 - lo[0]) % (2.0 * math.pi)
         q = np.array([q1, q2])
