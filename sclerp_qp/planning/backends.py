@@ -1,28 +1,38 @@
-"""Where a batch runs: in this process, on the standard library's process pool, or on Ray.
+"""Where a batch runs: in this process, on a reusable process pool (loky), or on Ray.
 
 :func:`map_jobs` applies ``work(context, job)`` to every job and returns the outcomes in the order
-of the jobs. ``context`` (the robot, the options) travels to each worker once: as the pool's
-initializer argument, or as one Ray object (``ray.put``) that each Ray actor reads once. ``work``
-must be a module-level function (pickled by reference) and should turn a failing job into an
+of the jobs. ``context`` (the robot, the options) is pickled once (cloudpickle: what a script
+defines in ``__main__`` travels by value, so no ``if __name__ == "__main__":`` guard is needed)
+and read once by each worker: from a file of the batch's folder on the process pool, or as one
+Ray object (``ray.put``) that each Ray actor reads once. ``work`` should turn a failing job into an
 outcome itself; what still goes wrong around it (a worker process that dies, a lost Ray actor)
 becomes ``failed(context, job, exception)``, computed here, so that a batch always completes. On
 the process pool that is the dead worker's job alone (the jobs beside it are retried); on Ray, the
 jobs of the lost actor's call.
 
-Ctrl-C stops the batch: the pool's workers ignore SIGINT and are terminated, the Ray actors are
+The process pool is loky's reusable executor (``loky.get_reusable_executor``): its workers
+outlive a batch by :data:`POOL_IDLE_SECONDS`, so that the next batch starts no process.
+
+Ctrl-C stops the batch: the pool's workers ignore SIGINT and are killed, the Ray actors are
 killed (a local Ray itself keeps running), and ``KeyboardInterrupt`` reaches the caller.
 """
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 import pickle
+import shutil
 import signal
+import tempfile
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import as_completed
 from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
 from typing import Any, TypeVar
+
+import cloudpickle
+import loky
+import numpy as np
 
 from ..errors import InvalidInputError, MissingDependencyError, UnknownChoiceError
 
@@ -124,7 +134,7 @@ def map_jobs(
 
 def _pickled(context: object, backend: str) -> bytes:
     try:
-        return pickle.dumps(context)
+        return cloudpickle.dumps(context)
     except (pickle.PicklingError, TypeError, AttributeError) as exc:
         raise InvalidInputError(
             f"backend {backend!r} sends the robot and the options to other processes, "
@@ -157,34 +167,61 @@ def _serial(
     return out
 
 
-# --- the standard library's process pool ------------------------------------------------------
+# --- the process pool (loky) ---------------------------------------------------------------------
 
-_worker_context: dict[str, Any] = {}
+POOL_IDLE_SECONDS = 60.0
+"""Seconds an idle worker of the reusable process pool waits for the next batch before it exits:
+a later ``plan_many`` within this time starts no process."""
+
+_STARTED, _FINISHED = 1, 2
+"""A job's flag in the batch's shared flags file: it started, it finished (0: neither)."""
+
+_worker_batch: dict[str, Any] = {}
+"""In a worker: the folder of the batch it serves, its unpickled context and its flags."""
 
 
-def _init_worker(payload: bytes, running: Any, slots: Any) -> None:
-    """Pool initializer: leave Ctrl-C to the parent, unpickle the context once, take a slot in
-    ``running`` (where the worker posts the job it runs, so that a crash names its suspects)."""
+def shutdown_pool() -> None:
+    """End the reusable process pool's workers now (the next batch starts new ones)."""
+    loky.get_reusable_executor(initializer=_ignore_sigint).shutdown(wait=True, kill_workers=True)
+
+
+def _ignore_sigint() -> None:
+    """Pool initializer: Ctrl-C is the parent's to handle (it ends the workers)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    with slots.get_lock():
-        slot = slots.value
-        slots.value += 1
-    _worker_context.update(context=pickle.loads(payload), running=running, slot=slot)
 
 
-def _run_in_worker(work: Work, index: int, job: object) -> tuple[int, object]:
-    running, slot = _worker_context["running"], _worker_context["slot"]
-    running[slot] = index
+class _Shared:
+    """A batch's folder: the pickled context, read once by each worker, and a flag per job (a
+    shared memory map), where a worker marks the jobs it starts and finishes, so that a worker's
+    death names its suspects."""
+
+    def __init__(self, payload: bytes, jobs: int) -> None:
+        self.folder = tempfile.mkdtemp(prefix="sclerp_qp_batch_")
+        Path(self.folder, "context.pickle").write_bytes(payload)
+        self.flags = np.memmap(Path(self.folder, "flags"), np.int8, "w+", shape=(jobs,))
+
+    def close(self) -> None:
+        del self.flags
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
+def _attach(folder: str) -> tuple[Any, Any]:
+    """The context and flags of the batch in ``folder``, loaded once per worker and batch."""
+    if _worker_batch.get("folder") != folder:
+        _worker_batch.clear()
+        context = pickle.loads(Path(folder, "context.pickle").read_bytes())
+        flags = np.memmap(Path(folder, "flags"), np.int8, "r+")
+        _worker_batch.update(folder=folder, context=context, flags=flags)
+    return _worker_batch["context"], _worker_batch["flags"]
+
+
+def _run_in_worker(work: Work, folder: str, index: int, job: object) -> object:
+    context, flags = _attach(folder)
+    flags[index] = _STARTED
     try:
-        return index, work(_worker_context["context"], job)
+        return work(context, job)
     finally:
-        running[slot] = -1
-
-
-def _mp_context() -> multiprocessing.context.BaseContext:
-    """``forkserver`` where there is one (no fork of a threaded parent), else ``spawn``."""
-    methods = multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+        flags[index] = _FINISHED
 
 
 def _process(
@@ -196,93 +233,86 @@ def _process(
     workers: int | None,
     progress: Progress | None,
 ) -> list:
-    """The jobs on a process pool; a pool that breaks (a worker died) is replaced.
+    """The jobs on loky's reusable process pool; a pool that breaks (a worker died) is replaced.
 
-    The jobs that were running when a worker died are the suspects: each is retried alone in a
-    pool of one, and fails only if it breaks that one too. The jobs that had not started go to a
-    fresh pool. A pool that breaks with no job running (its workers cannot start) fails the rest.
+    The jobs that had started but not finished when a worker died are the suspects: each is
+    retried alone in a pool of one, and fails only if it breaks that one too. The jobs that had
+    not started go to a fresh pool. A pool that breaks with no job started (its workers cannot
+    start) fails the rest.
     """
     count = min(workers or cpu_count(), len(jobs))
     out: list = [None] * len(jobs)
     tally = _Tally(len(jobs), progress)
-    queue, alone = list(range(len(jobs))), []
-    while queue or alone:
-        isolated = not queue
-        batch = [alone.pop(0)] if isolated else queue
-        run = _PoolRun(work, payload, context, jobs, failed, out, tally)
-        unfinished, suspects, broken = run.map(batch, 1 if isolated else min(count, len(batch)))
-        queue = []
-        if broken is None:
-            continue
-        if isolated or not suspects:
-            for i in unfinished:
-                out[i] = failed(context, jobs[i], broken)
-                tally.tick()
-        else:
-            alone += suspects
-            queue = [i for i in unfinished if i not in suspects]
+    shared = _Shared(payload, len(jobs))
+    try:
+        queue, alone = list(range(len(jobs))), []
+        while queue or alone:
+            isolated = not queue
+            batch = [alone.pop(0)] if isolated else queue
+            shared.flags[batch] = 0
+            run = _PoolRun(work, shared.folder, context, jobs, failed, out, tally)
+            unfinished, broken = run.map(batch, 1 if isolated else min(count, len(batch)))
+            queue = []
+            if broken is None:
+                continue
+            suspects = [i for i in unfinished if shared.flags[i] == _STARTED]
+            if isolated or not suspects:
+                for i in unfinished:
+                    out[i] = failed(context, jobs[i], broken)
+                    tally.tick()
+            else:
+                alone += suspects
+                queue = [i for i in unfinished if i not in suspects]
+    finally:
+        shared.close()
     return out
 
 
 class _PoolRun:
-    """One process pool over some of the jobs; what finished is written into ``out``."""
+    """Some of the jobs on the reusable pool; what finished is written into ``out``."""
 
     def __init__(
         self,
         work: Work,
-        payload: bytes,
+        folder: str,
         context: object,
         jobs: Sequence,
         failed: Failed,
         out: list,
         tally: _Tally,
     ) -> None:
-        self.work, self.payload, self.context, self.jobs = work, payload, context, jobs
+        self.work, self.folder, self.context, self.jobs = work, folder, context, jobs
         self.failed, self.out, self.tally = failed, out, tally
 
-    def map(self, batch: Sequence[int], size: int) -> tuple[list[int], list[int], Exception | None]:
-        """Run ``batch``; return the jobs left unfinished, the suspects and the pool's error."""
-        mp = _mp_context()
-        running = mp.Array("q", [-1] * size, lock=False)
-        slots = mp.Value("i", 0)
-        pool = ProcessPoolExecutor(size, mp, _init_worker, (self.payload, running, slots))
+    def map(self, batch: Sequence[int], size: int) -> tuple[list[int], Exception | None]:
+        """Run ``batch`` on ``size`` workers; return the jobs left unfinished and the pool's
+        error (None if it did not break)."""
+        pool = loky.get_reusable_executor(
+            max_workers=size, timeout=POOL_IDLE_SECONDS, initializer=_ignore_sigint
+        )
         unfinished: list[int] = []
         broken: Exception | None = None
+        futures: dict = {}
         try:
-            futures = {pool.submit(_run_in_worker, self.work, i, self.jobs[i]): i for i in batch}
-            pending = set(futures)
-            while pending:
-                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for future in finished:
-                    i = futures[future]
-                    try:
-                        self.out[i] = future.result()[1]
-                    except BrokenProcessPool as exc:
-                        broken = exc
-                        unfinished.append(i)
-                        continue
-                    except Exception as exc:  # raised outside ``work``'s own handling
-                        self.out[i] = self.failed(self.context, self.jobs[i], exc)
-                    self.tally.tick()
-        except BaseException:
-            _terminate(pool)
+            for i in batch:
+                futures[pool.submit(_run_in_worker, self.work, self.folder, i, self.jobs[i])] = i
+            for future in as_completed(futures):
+                i = futures[future]
+                try:
+                    self.out[i] = future.result()
+                except BrokenProcessPool as exc:
+                    broken = exc
+                    unfinished.append(i)
+                    continue
+                except Exception as exc:  # raised outside ``work``'s own handling
+                    self.out[i] = self.failed(self.context, self.jobs[i], exc)
+                self.tally.tick()
+        except BaseException:  # Ctrl-C: nothing more starts, the workers end at once
+            for future in futures:
+                future.cancel()
+            pool.shutdown(wait=False, kill_workers=True)
             raise
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
-        left = set(unfinished)
-        suspects = [i for i in running if i in left]
-        return sorted(unfinished), suspects, broken
-
-
-def _terminate(pool: ProcessPoolExecutor) -> None:
-    """Cancel what has not started and end the workers at once (Ctrl-C)."""
-    # Python 3.14 has pool.terminate_workers(); before, the processes are only reachable here,
-    # and only until shutdown, which drops the pool's reference to them.
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
-        if process.is_alive():
-            process.terminate()
+        return sorted(unfinished), broken
 
 
 # --- Ray ----------------------------------------------------------------------------------------

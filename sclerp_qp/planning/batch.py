@@ -72,9 +72,10 @@ def plan_many(
     Backends:
 
     - ``"serial"``: in this process, one job after the other.
-    - ``"process"``: the standard library's process pool (``forkserver``, else ``spawn``), one
-      worker per CPU by default; the robot is pickled once and unpickled once per worker. Run
-      scripts that use it under ``if __name__ == "__main__":``.
+    - ``"process"``: loky's reusable process pool, one worker per CPU by default; the robot is
+      pickled once (cloudpickle) and unpickled once per worker. A script needs no
+      ``if __name__ == "__main__":`` guard; the workers stay for the next batch
+      (:data:`~sclerp_qp.planning.backends.POOL_IDLE_SECONDS`).
     - ``"ray"``: Ray actors (``pip install 'sclerp_qp[ray]'``), one per CPU of the cluster by
       default, each reading the robot once from Ray's object store. Without a connected Ray,
       ``ray.init`` starts a local one (``num_cpus=workers``), or joins ``address``; it is left
@@ -178,7 +179,8 @@ def _run(batch: _Batch, job: _Job) -> Outcome:
 def _failed(batch: _Batch, job: _Job, exc: BaseException, seconds: float = 0.0) -> Outcome:
     """The outcome of a job that raised ``exc``: one error result per goal."""
     kind = "the job raised" if isinstance(exc, SclerpQPError) else "the job failed with"
-    message = f"{kind} {type(exc).__name__}: {exc}"
+    text = " ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+    message = f"{kind} {type(exc).__name__}: {text}"
     if not job.sequence:
         return error_result(batch.robot, batch.method, job.q_start, job.goal, message, seconds)
     return [

@@ -61,6 +61,9 @@ def test_bench_batch_quick_without_ray(tmp_path, monkeypatch) -> None:
     assert lines[0].startswith("| backend | workers | jobs |")
     assert [line.split(" | ")[:2] for line in lines[2:]] == [["| serial", "1"], ["| process", "2"]]
     assert all(line.endswith("| yes |") for line in lines[2:])
+    again = lines[0].split(" | ").index("again, pool kept (s)")
+    assert lines[2].split(" | ")[again] == "—"
+    assert float(lines[3].split(" | ")[again]) > 0.0  # the process pool's second call
     text = (tmp_path / "bench_batch.md").read_text()
     assert table in text and "Ray is not installed" in text and "shared" in text
     assert "the robot (once per worker" in text

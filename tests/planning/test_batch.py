@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import threading
 import time
 from pathlib import Path
 
@@ -166,8 +167,29 @@ def test_a_dead_worker_fails_its_job_alone_not_the_batch() -> None:
     out = backends.map_jobs(
         _dies, None, list(range(8)), _lost, "process", 2, lambda *a: calls.append(a)
     )
-    assert out == [0, 1, 2, "lost: BrokenProcessPool", 4, 5, 6, 7]
+    # loky's TerminatedWorkerError, a BrokenProcessPool that names the worker's exit code
+    assert out == [0, 1, 2, "lost: TerminatedWorkerError", 4, 5, 6, 7]
     assert calls == [(k, 8) for k in range(1, 9)]
+
+
+class _DiesInWorker(mink.Limit):
+    """A user limit that ends the process it runs in, unless that is the test's own."""
+
+    def __init__(self, parent: int) -> None:
+        self.parent = parent
+
+    def compute_qp_inequalities(self, configuration, dt):
+        if os.getpid() != self.parent:
+            os._exit(3)
+        return mink.Constraint()
+
+
+def test_a_worker_that_dies_in_a_plan_gives_an_error_result_on_one_line() -> None:
+    (res,) = plan_many(ARM, [JOBS[9]], workers=1, limits=[_DiesInWorker(os.getpid())])
+    assert res.status is sq.Status.ERROR and not res.success
+    assert "TerminatedWorkerError" in res.message and "EXIT(3)" in res.message
+    assert "\n" not in res.message
+    np.testing.assert_array_equal(res.q, JOBS[9][0][None])
 
 
 def _refuse_to_load() -> None:
@@ -181,16 +203,16 @@ class _Unloadable:
         return (_refuse_to_load, ())
 
 
-def test_workers_that_cannot_start_fail_every_job_and_return() -> None:
+def test_a_context_that_cannot_be_loaded_fails_every_job_and_returns() -> None:
     out = backends.map_jobs(_dies, _Unloadable(), [0, 1, 2], _lost, "process", 2)
-    assert out == ["lost: BrokenProcessPool"] * 3
+    assert out == ["lost: RuntimeError"] * 3
 
 
-class _LambdaLimit(mink.Limit):
-    """A user limit holding a lambda: it cannot travel to a worker."""
+class _LockedLimit(mink.Limit):
+    """A user limit holding a lock: it cannot travel to a worker."""
 
     def __init__(self) -> None:
-        self.rows = lambda configuration: None
+        self.lock = threading.Lock()
 
     def compute_qp_inequalities(self, configuration, dt):
         return mink.Constraint()
@@ -206,7 +228,7 @@ class _LambdaLimit(mink.Limit):
         ({"solvr": "osqp"}, UnknownChoiceError, "unknown option 'solvr'"),
         ({"max_step": -1.0}, InvalidInputError, "max_step must be a positive number"),
         ({"address": "auto"}, InvalidInputError, "needs backend='ray'"),
-        ({"limits": [_LambdaLimit()]}, InvalidInputError, "do not pickle"),
+        ({"limits": [_LockedLimit()]}, InvalidInputError, "do not pickle"),
     ],
 )
 def test_bad_batch_arguments_raise_at_once(kwargs, error, message) -> None:

@@ -3,8 +3,9 @@
 The jobs are the ``global`` and ``local`` cases of ``bench plan`` for the Baxter arm, planned
 with ``qp`` (daqp). Each backend runs them with 1 and 2 workers; its wall time includes starting
 the workers (the process pool, or the Ray actors; a local Ray itself is started once, before, and
-its start-up is reported apart). Every run is checked against the serial one: same rows, statuses
-and figures but ``seconds``.
+its start-up is reported apart). The process pool is then given the same batch again on the
+workers it kept (loky's reusable pool). Every run is checked against the serial one: same rows,
+statuses and figures but ``seconds``.
 
 The overheads that decide how far it scales are measured apart: the pickled robot, job and
 result (bytes, time to pickle and unpickle), and the cost per job of each backend with jobs that do
@@ -33,6 +34,7 @@ from ...planning.backends import (
     RAY_TASKS_PER_ACTOR,
     cpu_count,
     map_jobs,
+    shutdown_pool,
 )
 from ...planning.batch import Outcome, plan_many
 from ...robot import bundled as robots
@@ -73,7 +75,10 @@ class Run(NamedTuple):
         workers: Worker processes or Ray actors.
         jobs: Jobs planned.
         seconds: Wall time of the ``plan_many`` call, starting the workers included.
-        startup: Wall time of a batch of one job that does nothing per worker (s).
+        again: Wall time of the same call once more on the workers the process pool kept (None
+            for the other backends).
+        startup: Wall time of a batch of one job that does nothing per worker, on workers
+            started for it (s).
         per_job: Wall time per job of jobs that do nothing (s; see :data:`NOOP_JOBS`).
         identical: The results equal the serial run's (all but ``seconds``).
         planning: The sum of the results' ``seconds``: wall time spent inside ``plan``.
@@ -83,6 +88,7 @@ class Run(NamedTuple):
     workers: int
     jobs: int
     seconds: float
+    again: float | None
     startup: float
     per_job: float
     identical: bool
@@ -206,31 +212,50 @@ def _run(
     noop: int,
     repeats: int,
 ) -> Run:
+    pool = backend == "process"
+    if pool:
+        shutdown_pool()
     t = time.perf_counter()
     results = plan_many(robot, jobs, workers=workers, backend=backend)
     seconds = time.perf_counter() - t
     identical = all(same_result(a, b) for a, b in zip(reference, results, strict=True))
-    sizes = np.array([workers, noop, 2 * noop], dtype=float)
-    # The fastest of a few runs per size; the slope over the sizes is the cost per job, which the
-    # start-up (and its jitter) does not enter. A slope lost in the noise falls back to the time
-    # per job of the largest batch less the start-up.
-    times = np.array(
-        [min(_noop_seconds(robot, int(k), backend, workers) for _ in range(repeats)) for k in sizes]
+    again = None
+    if pool:
+        t = time.perf_counter()
+        kept = plan_many(robot, jobs, workers=workers, backend=backend)
+        again = time.perf_counter() - t
+        identical = identical and all(
+            same_result(a, b) for a, b in zip(reference, kept, strict=True)
+        )
+    # The fastest of a few runs per size; the slope between the two sizes is the cost per job,
+    # which the start-up (and its jitter) does not enter. A slope lost in the noise falls back
+    # to the time per job of the larger batch. The start-up is a batch of one job per worker on
+    # workers started for it.
+    startup = min(
+        _noop_seconds(robot, workers, backend, workers, fresh=True) for _ in range(repeats)
     )
-    startup = float(times[0])
-    per_job = float(np.polyfit(sizes, times, 1)[0])
+    times = [
+        min(_noop_seconds(robot, k, backend, workers) for _ in range(repeats))
+        for k in (noop, 2 * noop)
+    ]
+    per_job = (times[1] - times[0]) / noop
     if per_job <= 0.0:
-        per_job = max(float(times[2] - startup), 0.0) / sizes[2]
+        per_job = times[1] / (2 * noop)
     planning = sum(r.seconds for r in _flat(results))
-    return Run(backend, workers, len(jobs), seconds, startup, per_job, identical, planning)
+    return Run(backend, workers, len(jobs), seconds, again, startup, per_job, identical, planning)
 
 
 def _flat(results: Sequence[Outcome]) -> list:
     return [r for o in results for r in (o if isinstance(o, list) else [o])]
 
 
-def _noop_seconds(robot: Robot, jobs: int, backend: str, workers: int) -> float:
-    """Wall time of a batch of ``jobs`` jobs that do nothing."""
+def _noop_seconds(
+    robot: Robot, jobs: int, backend: str, workers: int, fresh: bool = False
+) -> float:
+    """Wall time of a batch of ``jobs`` jobs that do nothing (``fresh``: on a process pool whose
+    workers start for it)."""
+    if fresh and backend == "process":
+        shutdown_pool()
     t = time.perf_counter()
     map_jobs(_noop, robot, list(range(jobs)), _noop_failed, backend, workers)
     return time.perf_counter() - t
@@ -285,6 +310,7 @@ RUN_COLUMNS = (
     "workers",
     "jobs",
     "wall (s)",
+    "again, pool kept (s)",
     "plans / s",
     "vs serial",
     "steady plans / s",
@@ -305,6 +331,7 @@ def throughput_table(runs: Sequence[Run]) -> str:
             str(r.workers),
             str(r.jobs),
             f"{r.seconds:.2f}",
+            "—" if r.again is None else f"{r.again:.2f}",
             f"{r.throughput:.1f}",
             f"{r.throughput / serial.throughput:.2f}x",
             "—" if r.steady is None else f"{r.steady:.1f}",
@@ -409,10 +436,11 @@ def _header(
         "",
         f"{count} jobs: the first `global` and `local` cases of `bench plan` on the {ARM} arm, "
         "qp (daqp). *wall*: the `plan_many` call, starting the workers included (a local Ray is "
-        "started once, before). *start-up*: a batch of one no-op job per worker. *overhead / "
-        f"job*: the slope of the wall time over batches of that many, {noop} and {2 * noop} "
-        f"no-op jobs, fastest of {repeats} runs each (Ray: in calls of up to {RAY_MAX_CHUNK} "
-        "jobs). *steady*: jobs / (wall - start-up). "
+        "started once, before). *again, pool kept*: the same call once more, on the workers the "
+        "process pool kept. *start-up*: a batch of one no-op job per worker, on workers started "
+        f"for it. *overhead / job*: the slope of the wall time between batches of {noop} and "
+        f"{2 * noop} no-op jobs, fastest of {repeats} runs each (Ray: in calls of up to "
+        f"{RAY_MAX_CHUNK} jobs). *steady*: jobs / (wall - start-up). "
         "*plans at once*: the plans' own wall times (`PlanResult.seconds`) summed over (wall - "
         "start-up), relative to the serial run's (whose time outside `seconds`, e.g. the "
         "evaluation by FK, this discounts); *ms / plan*: their mean, which grows when other "
