@@ -34,8 +34,8 @@ from .geometry.screw import (
 from .ik.collision import ObstacleAvoidance
 from .planning.backends import BACKENDS
 from .planning.batch import plan_many
-from .planning.optimizer_options import OptimizerOptions
 from .planning.options import PlanOptions, Progress
+from .planning.path.problem import OptimizerOptions
 from .planning.planner import METHODS, plan, plan_sequence
 from .planning.result import LimitViolation, PlanResult, Repair, Status
 from .robot import bundled as robots

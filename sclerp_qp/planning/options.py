@@ -14,7 +14,7 @@ from ..geometry.screw import get_schedule
 from ..ik.solvers import check_solver
 from ..ik.weights import QpWeights
 from ..robot.obstacles import check_obstacles
-from .optimizer_options import OptimizerOptions
+from .path.problem import OptimizerOptions
 from .result import Repair
 
 DEFAULT_REPAIRS: tuple[str, ...] = ("null_space", "damped", "blend", "path", "joint_space")

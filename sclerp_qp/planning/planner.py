@@ -36,12 +36,13 @@ from ..robot.poe import batch_kinematics
 from .context import PLAN_BUDGET, BudgetExhausted, Outcome, PlanContext
 from .continuation import screw_branch_exit
 from .evaluate import combined_screw_deviation, evaluate_path
+from .joint_line import joint_line
 from .options import PlanOptions, Progress
 from .pinv import plan_pinv
 from .reach import screw_reach
 from .repairs import REPAIRS, Candidate, RepairProblem
 from .result import PlanResult, Repair, Status
-from .tracker import Track, joint_line, track
+from .tracker import Track, track
 
 METHODS = ("qp", "pinv")
 

@@ -4,7 +4,8 @@ Each row targets the next tau; up to four QP solves (the row's displacement boun
 per-joint step) drive the pose error within the tolerances (a third of them at the goal). A target
 that cannot be reached halves the tau increment and is retried from the same row; six halvings
 mean the screw is blocked there. The repairs (:mod:`.repairs`) reuse the pieces: :func:`reach`
-(one row), :func:`converge` (rows onto a fixed pose) and :func:`joint_line`.
+(one row) and :func:`converge` (rows onto a fixed pose), beside
+:func:`~.joint_line.joint_line`.
 """
 
 from __future__ import annotations
@@ -231,20 +232,3 @@ def null_space(J: NDArray, weights: QpWeights) -> NDArray:
     """The projector ``I - J_w^+ J_w`` onto the null space of the weighted task Jacobian."""
     Jw = weights.task[:, None] * J
     return np.eye(J.shape[1]) - Jw.T @ np.linalg.solve(Jw @ Jw.T + 1e-10 * np.eye(6), Jw)
-
-
-def joint_line(
-    q_a: NDArray, q_b: NDArray, step: NDArray, max_rows: int | None = None
-) -> list[NDArray]:
-    """Rows on the straight joint-space line from ``q_a`` to ``q_b``, each within ``step``.
-
-    The rows end exactly at ``q_b`` and stay in the box spanned by ``q_a`` and ``q_b`` (so inside
-    any limits both satisfy; ``q_a + (q_b - q_a) * s`` alone can land an ulp outside). With
-    ``max_rows`` the line is cut after that many rows and does not reach ``q_b``.
-    """
-    k = max(1, int(np.ceil(np.max(np.abs(q_b - q_a) / step))))
-    lo, hi = np.minimum(q_a, q_b), np.maximum(q_a, q_b)
-    rows = [q_a.copy()]
-    for i in range(1, min(k, max_rows if max_rows is not None else k) + 1):
-        rows.append(q_b.copy() if i == k else np.clip(q_a + (q_b - q_a) * (i / k), lo, hi))
-    return rows

@@ -10,8 +10,9 @@ import pytest
 import sclerp_qp as sq
 from sclerp_qp.ik.qp import QpWeights
 from sclerp_qp.planning.context import MIN_JOINT_STEP
+from sclerp_qp.planning.joint_line import joint_line
 from sclerp_qp.planning.pinv import DIVERGENCE_STEP
-from sclerp_qp.planning.tracker import MAX_SCREW_ROWS, joint_line, screw_rows
+from sclerp_qp.planning.tracker import MAX_SCREW_ROWS, screw_rows
 
 Q_L = [0.3, -0.5, 0.2, 1.2, 0.1, 0.4, 0.0]
 

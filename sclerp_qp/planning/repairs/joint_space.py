@@ -6,8 +6,8 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..joint_line import joint_line
 from ..result import Repair
-from ..tracker import joint_line
 from .base import Candidate, RepairProblem
 
 

@@ -7,24 +7,24 @@ from typing import ClassVar
 import numpy as np
 
 from ...geometry.screw import ScrewMotion
-from ..branch_graph import branch_path
-from ..path_optimizer import PathProblem, initial_paths, optimize_path, tighten_position
+from ..path import PathProblem, initial_paths, optimize_path, tighten_position
+from ..path.branch_graph import branch_path
 from ..result import Repair
 from ..tracker import track
 from .base import Candidate, RepairProblem
 
 
 class PathRepair:
-    """Optimise all rows at once toward the screw (:mod:`sclerp_qp.planning.path_optimizer`).
+    """Optimise all rows at once toward the screw (:mod:`sclerp_qp.planning.path`).
 
     Starts: the blocked tracker's rows continued to a goal configuration, joint lines to the goal
     configurations, the screw tracked backwards from each, halves that meet, the branch graph's
-    path (:mod:`sclerp_qp.planning.branch_graph`; without extra rows) and every path an
+    path (:mod:`sclerp_qp.planning.path.branch_graph`; without extra rows) and every path an
     earlier repair reached (so the result is never farther from the screw than theirs). Rows
     keep the joint limits, the step bound and the row QP's extra limits (user limits, obstacle
     clearance) exactly. Where the result leaves the screw in position, a second pass at a low
     orientation weight looks for a path as far in the combined measure but nearer in position
-    (:func:`~sclerp_qp.planning.path_optimizer.tighten_position`; ``position_pass`` of
+    (:func:`~sclerp_qp.planning.path.tighten_position`; ``position_pass`` of
     ``PlanOptions.path_optimizer``).
     """
 

@@ -1,4 +1,4 @@
-"""Tests for sclerp_qp.planning.branch_graph: every figure recomputed by forward kinematics."""
+"""Tests for sclerp_qp.planning.path.branch_graph: every figure recomputed by forward kinematics."""
 
 import itertools
 
@@ -8,9 +8,9 @@ import pytest
 import sclerp_qp as sq
 from sclerp_qp.apps.bench.plan import make_cases
 from sclerp_qp.geometry.se3 import pose_error
-from sclerp_qp.planning import branch_graph as bg
-from sclerp_qp.planning import path_optimizer as po
+from sclerp_qp.planning import path as po
 from sclerp_qp.planning.evaluate import combined_screw_deviation
+from sclerp_qp.planning.path import branch_graph as bg
 from sclerp_qp.planning.repairs import path as path_repair
 
 

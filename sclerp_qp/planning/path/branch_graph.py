@@ -1,6 +1,6 @@
 r"""The branch graph: a starting path on the IK branch that stays nearest the screw all the way.
 
-The whole-path optimiser (:mod:`sclerp_qp.planning.path_optimizer`) refines its starting paths
+The whole-path optimiser (:mod:`sclerp_qp.planning.path`) refines its starting paths
 locally; where the on-screw path lies on another IK branch (or another sheet of the goal's
 self-motion) than any of them, it ends far from the screw although every screw pose is
 reachable inside the limits. This module samples the branches and picks the best-connected one.
@@ -58,12 +58,12 @@ import itertools
 import numpy as np
 from numpy.typing import NDArray
 
-from ..geometry.se3 import ORIENTATION_WEIGHT, combined_tolerance
-from ..geometry.so3 import pairwise_rotation_angles
-from ..ik.batch_ik import batch_ik
-from ..robot.poe import PoeChain, poe_chain
-from .path_optimizer import OptimizerOptions, PathProblem
-from .tracker import joint_line
+from ...geometry.se3 import ORIENTATION_WEIGHT, combined_tolerance
+from ...geometry.so3 import pairwise_rotation_angles
+from ...ik.batch_ik import batch_ik
+from ...robot.poe import PoeChain, poe_chain
+from ..joint_line import joint_line
+from .problem import OptimizerOptions, PathProblem
 
 LAYERS = 17
 """Sampled screw poses, tau = 0, 1/16, ..., 1 (13 lost the SCARA's case 28, 21 and 31 found
