@@ -15,9 +15,8 @@ from ..ik.multistart import GoalSearch
 from ..ik.row_qp import RowQP
 from ..ik.weights import QpWeights
 from ..robot.kinematic import Kinematic
-from .continuation import BranchExit
+from .diagnostics import BranchExit, ForcedDeviation
 from .options import PlanOptions
-from .reach import ForcedDeviation
 from .result import Repair
 
 

@@ -34,12 +34,11 @@ from ..robot.kinematic import Kinematic
 from ..robot.obstacles import check_obstacles
 from ..robot.poe import batch_kinematics
 from .context import PLAN_BUDGET, BudgetExhausted, Outcome, PlanContext
-from .continuation import screw_branch_exit
+from .diagnostics import Diagnosis, diagnose
 from .evaluate import combined_screw_deviation, evaluate_path
 from .joint_line import joint_line
 from .options import PlanOptions, Progress
 from .pinv import plan_pinv
-from .reach import screw_reach
 from .repairs import REPAIRS, Candidate, RepairProblem
 from .result import PlanResult, Repair, Status
 from .tracker import Track, track
@@ -254,17 +253,29 @@ def _repair(
         note += "; no repair reached the goal"
         return Outcome(first.rows, iterations, note=note, exhausted=first.exhausted)
     best_note = _joined(note, best.note) if best.note else ""
-    forced = exit_ = None
+    found = Diagnosis(None, None)
     if best_deviation > on_screw:
-        motion = ScrewMotion.between(T_start, T_goal)
-        rng = np.random.default_rng(opts.seed)
-        tol = (opts.position_tolerance, opts.orientation_tolerance)
-        forced = screw_reach(ctx.robot, motion, np.array(best.rows), rng, *tol, opts.solver)
-        exit_ = screw_branch_exit(ctx.robot, motion, q0, ctx.bounds.lower, ctx.bounds.upper)
-        for found in (forced, exit_):
-            if found is not None:
-                best_note = _joined(best_note, found.sentence()) if best_note else found.sentence()
-    return Outcome(best.rows, iterations, best.repair, best_note, forced=forced, branch_exit=exit_)
+        found = diagnose(
+            ctx.robot,
+            ScrewMotion.between(T_start, T_goal),
+            np.array(best.rows),
+            q0,
+            ctx.bounds.lower,
+            ctx.bounds.upper,
+            np.random.default_rng(opts.seed),
+            (opts.position_tolerance, opts.orientation_tolerance),
+            opts.solver,
+        )
+        for sentence in found.sentences():
+            best_note = _joined(best_note, sentence) if best_note else sentence
+    return Outcome(
+        best.rows,
+        iterations,
+        best.repair,
+        best_note,
+        forced=found.forced,
+        branch_exit=found.branch_exit,
+    )
 
 
 def _deviation(ctx: PlanContext, candidate: Candidate, T_start: NDArray, T_goal: NDArray) -> float:

@@ -8,8 +8,7 @@ from enum import Enum
 import numpy as np
 from numpy.typing import NDArray
 
-from .continuation import BranchExit
-from .reach import ForcedDeviation
+from .diagnostics import BranchExit, ForcedDeviation
 
 
 class Status(str, Enum):
@@ -127,13 +126,13 @@ class PlanResult:
         closest_pair: The names of the two geoms that came closest, or None.
         screw_leaves_reach: Where a repaired path leaves the screw: the stretch of the screw no
             configuration inside the limits was found to reach, and how far (a
-            :class:`~sclerp_qp.planning.reach.ForcedDeviation`); None when the path stays on
+            :class:`~sclerp_qp.planning.diagnostics.ForcedDeviation`); None when the path stays on
             the screw, or when every sampled pose of the screw was reached (the deviation is
             then the planner's, not forced by the limits).
         screw_branch_exit: Where a repaired path leaves the screw of an arm without redundancy
             for the motion: the tau at which the only path that follows the screw from
             ``q_start`` takes a joint past its limit (a
-            :class:`~sclerp_qp.planning.continuation.BranchExit`), so that every path inside the
+            :class:`~sclerp_qp.planning.diagnostics.BranchExit`), so that every path inside the
             limits must leave the screw, even where each pose is reachable on its own; None
             when not shown (a redundant arm, a singularity on the way) or not needed.
     """

@@ -43,8 +43,8 @@ the step bound, from ``q_start`` exactly: inside the limits, within the step bou
 configuration that reaches ``T_goal``.
 
 ``B^*`` is an upper estimate of the deviation connectivity forces, and can exceed the per-pose
-one (:func:`~sclerp_qp.planning.reach.screw_reach`) by far: a pose reachable on some branch only
-is not reachable from the start's branch without leaving the screw.
+one (:func:`~sclerp_qp.planning.diagnostics.screw_reach`) by far: a pose reachable on some branch
+only is not reachable from the start's branch without leaving the screw.
 
 Everything is batched: one IK batch for the first round, one per sweep step (the forward and the
 backward sweep together), one forward kinematics batch for all edges' points. A robot without a

@@ -1,5 +1,6 @@
-"""Tests of planning.continuation: the screw's only branch from q_start and where it leaves the
-limits, checked against the seed's pinv steps (which follow the screw and ignore the limits)."""
+"""Tests of planning.diagnostics.branch_exit: the screw's only branch from q_start and where it
+leaves the limits, checked against the seed's pinv steps (which follow the screw and ignore the
+limits)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import pytest
 import sclerp_qp as sq
 from sclerp_qp.apps.bench.plan import make_cases
 from sclerp_qp.geometry.screw import ScrewMotion
-from sclerp_qp.planning.continuation import screw_branch_exit
+from sclerp_qp.planning.diagnostics import screw_branch_exit
 from sclerp_qp.planning.evaluate import combined_deviations
 
 

@@ -1,5 +1,5 @@
-"""Tests for sclerp_qp.planning.reach: the batched search finds what the sequential one finds,
-and what it calls reached is reached by robot.fk."""
+"""Tests for sclerp_qp.planning.diagnostics.reach: the batched search finds what the sequential
+one finds, and what it calls reached is reached by robot.fk."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from sclerp_qp import robots
 from sclerp_qp.apps.bench.plan import make_cases
 from sclerp_qp.geometry.screw import ScrewMotion
 from sclerp_qp.geometry.so3 import rotation_angle
-from sclerp_qp.planning import reach
+from sclerp_qp.planning.diagnostics import reach
 
 TOL = (1e-4, 1e-3)
 

@@ -34,9 +34,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ..geometry.screw import ScrewMotion
-from ..geometry.se3 import point_jacobian, pose_error
-from ..robot.kinematic import Kinematic
+from ...geometry.screw import ScrewMotion
+from ...geometry.se3 import point_jacobian, pose_error
+from ...robot.kinematic import Kinematic
 
 MAX_JOINT_STEP = 0.1
 """The largest joint change between two steps of the continuation (rad or m)."""

@@ -40,13 +40,13 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ..geometry.screw import ScrewMotion
-from ..geometry.se3 import ORIENTATION_WEIGHT
-from ..geometry.so3 import rotation_angle
-from ..ik.batch_ik import batch_ik
-from ..ik.multistart import IkSolution, solve_from
-from ..robot.kinematic import Kinematic
-from ..robot.poe import PoeChain, poe_chain
+from ...geometry.screw import ScrewMotion
+from ...geometry.se3 import ORIENTATION_WEIGHT
+from ...geometry.so3 import rotation_angle
+from ...ik.batch_ik import batch_ik
+from ...ik.multistart import IkSolution, solve_from
+from ...robot.kinematic import Kinematic
+from ...robot.poe import PoeChain, poe_chain
 
 GRID = 21
 """Poses of the screw sampled, tau = 0, 0.05, ..., 1."""
