@@ -27,19 +27,17 @@ from numpy.typing import ArrayLike, NDArray
 from .._checks import as_transform
 from ..errors import InvalidConfigurationError, InvalidInputError, UnknownChoiceError
 from ..geometry.screw import ScrewMotion
-from ..geometry.se3 import combined_tolerance
 from ..ik.collision import ObstacleAvoidance, blocked_message
 from ..ik.multistart import GoalSearch, find_goal_configurations, pose_ik
 from ..robot.kinematic import Kinematic
 from ..robot.obstacles import check_obstacles
-from ..robot.poe import batch_kinematics
 from .context import PLAN_BUDGET, BudgetExhausted, Outcome, PlanContext
 from .diagnostics import Diagnosis, diagnose
-from .evaluate import combined_screw_deviation, evaluate_path
+from .evaluate import evaluate_path
 from .joint_line import joint_line
 from .options import PlanOptions, Progress
 from .pinv import plan_pinv
-from .repairs import REPAIRS, Candidate, RepairProblem
+from .repairs import REPAIRS, RepairProblem, select
 from .result import PlanResult, Repair, Status
 from .tracker import Track, track
 
@@ -230,31 +228,15 @@ def _repair(
 
     solutions.sort(key=lambda s: float(np.abs(s.q - q0).max()))
     problem = RepairProblem(ctx, q0, T_start, T_goal, first, solutions)
-    best, best_deviation = None, np.inf
-    on_screw = combined_tolerance(opts.position_tolerance, opts.orientation_tolerance)
-    for name in opts.repairs:
-        strategy = REPAIRS[name]
-        if strategy.fallback and best is not None:
-            continue
-        candidate = strategy.run(problem)
-        if candidate is None:
-            continue
-        iterations += candidate.iterations
-        if not candidate.reached:
-            continue
-        deviation = _deviation(ctx, candidate, T_start, T_goal)
-        problem.tried.append(candidate)
-        problem.tried_deviation = min(problem.tried_deviation, deviation)
-        if deviation < best_deviation:
-            best, best_deviation = candidate, deviation
-        if deviation <= on_screw:
-            break
+    chosen = select(problem, [REPAIRS[name] for name in opts.repairs])
+    iterations += chosen.iterations
+    best = chosen.best
     if best is None:
         note += "; no repair reached the goal"
         return Outcome(first.rows, iterations, note=note, exhausted=first.exhausted)
     best_note = _joined(note, best.note) if best.note else ""
     found = Diagnosis(None, None)
-    if best_deviation > on_screw:
+    if not chosen.on_screw:
         found = diagnose(
             ctx.robot,
             ScrewMotion.between(T_start, T_goal),
@@ -276,13 +258,6 @@ def _repair(
         forced=found.forced,
         branch_exit=found.branch_exit,
     )
-
-
-def _deviation(ctx: PlanContext, candidate: Candidate, T_start: NDArray, T_goal: NDArray) -> float:
-    """A reached candidate's largest distance from the screw (m-eq), by FK: each row's position
-    + 0.1 m/rad orientation error at its nearest point of the screw."""
-    poses = batch_kinematics(ctx.robot, np.array(candidate.rows))[0]
-    return combined_screw_deviation(poses, T_start, T_goal)
 
 
 # --- the result -------------------------------------------------------------------------------

@@ -1,7 +1,8 @@
 """The repairs of a path the limits block, one class a repair (see :mod:`.base`).
 
 A new repair is one new class with a ``kind`` and a ``run`` method, registered in
-:data:`REPAIRS`; ``PlanOptions.repairs`` chooses and orders them by name.
+:data:`REPAIRS`; ``PlanOptions.repairs`` chooses and orders them by name, and :func:`select`
+(:mod:`.select`) is the one policy that chooses among their candidates.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from .damped import DampedRepair
 from .joint_space import JointSpaceRepair
 from .null_space import NullSpaceRepair
 from .path import PathRepair
+from .select import Selection, select
 
 REPAIRS: MappingProxyType[str, RepairStrategy] = MappingProxyType(
     {
@@ -30,4 +32,12 @@ REPAIRS: MappingProxyType[str, RepairStrategy] = MappingProxyType(
 )
 """Every repair by name."""
 
-__all__ = ["REPAIRS", "Candidate", "Repair", "RepairProblem", "RepairStrategy"]
+__all__ = [
+    "REPAIRS",
+    "Candidate",
+    "Repair",
+    "RepairProblem",
+    "RepairStrategy",
+    "Selection",
+    "select",
+]

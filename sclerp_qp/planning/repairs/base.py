@@ -2,8 +2,8 @@
 
 When the limits block the screw, the planner builds one :class:`RepairProblem` (the blocked
 attempt and the goal configurations a multi-start IK found inside the limits) and hands it to
-each repair in turn. A repair returns a :class:`Candidate` path or None. The planner keeps the
-reached candidate closest to the screw and stops at the first one that lies on it; a
+each repair in turn. A repair returns a :class:`Candidate` path or None; :func:`~.select.select`
+keeps the reached candidate closest to the screw and stops at the first one that lies on it; a
 *fallback* repair runs only when no repair before it reached the goal.
 """
 
@@ -13,10 +13,14 @@ import math
 from dataclasses import dataclass, field
 from typing import ClassVar, NamedTuple, Protocol
 
+import numpy as np
 from numpy.typing import NDArray
 
 from ...ik.multistart import IkSolution
+from ...robot.kinematic import Kinematic
+from ...robot.poe import batch_kinematics
 from ..context import PlanContext
+from ..evaluate import combined_screw_deviation
 from ..result import Repair
 from ..tracker import Track
 
@@ -30,6 +34,9 @@ class Candidate(NamedTuple):
         iterations: QP solves spent.
         reached: True if the repair's own rows reach ``T_goal`` (the planner checks it by FK).
         note: What the repair wants the user to know, or "".
+        deviation: Its largest combined distance from the screw (m-eq: position + 0.1 m/rad
+            orientation at each row's nearest point of the screw), by FK; NaN until
+            :meth:`measured`.
     """
 
     rows: list[NDArray]
@@ -37,11 +44,17 @@ class Candidate(NamedTuple):
     iterations: int
     reached: bool
     note: str = ""
+    deviation: float = math.nan
 
     @classmethod
     def of(cls, track: Track, repair: Repair) -> Candidate:
         """The candidate of a tracking attempt."""
         return cls(track.rows, repair, track.iterations, track.done)
+
+    def measured(self, robot: Kinematic, T_start: NDArray, T_goal: NDArray) -> Candidate:
+        """This candidate with its :attr:`deviation` from the screw ``T_start -> T_goal``."""
+        poses = batch_kinematics(robot, np.array(self.rows))[0]
+        return self._replace(deviation=combined_screw_deviation(poses, T_start, T_goal))
 
 
 @dataclass

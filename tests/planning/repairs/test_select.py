@@ -1,0 +1,80 @@
+"""Tests for sclerp_qp.planning.repairs.select: the one policy that chooses among candidates."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+import pytest
+
+import sclerp_qp as sq
+from sclerp_qp.planning.context import PlanContext
+from sclerp_qp.planning.evaluate import combined_screw_deviation
+from sclerp_qp.planning.joint_line import joint_line
+from sclerp_qp.planning.options import PlanOptions
+from sclerp_qp.planning.repairs import Candidate, RepairProblem, select
+from sclerp_qp.planning.tracker import track
+
+
+class Fixed:
+    """A repair that returns the rows it was given and counts its runs."""
+
+    kind: ClassVar[sq.Repair] = sq.Repair.BLEND
+    fallback: ClassVar[bool] = False
+
+    def __init__(self, rows, reached=True, fallback=False, solves=3):
+        self.rows, self.reached, self.fallback, self.solves, self.runs = (
+            rows,
+            reached,
+            fallback,
+            solves,
+            0,
+        )
+
+    def run(self, problem):
+        self.runs += 1
+        return Candidate(list(self.rows), self.kind, self.solves, self.reached)
+
+
+@pytest.fixture(scope="module")
+def move(baxter):
+    """A local Baxter move: the tracker's rows lie on the screw, a joint line does not."""
+    q0 = np.array([0.2, -0.5, 0.1, 1.2, -0.3, 0.8, 0.1])
+    q1 = q0 + np.array([0.3, 0.2, -0.2, 0.3, 0.2, -0.3, 0.2])
+    T0, T1 = baxter.fk(q0), baxter.fk(q1)
+    ctx = PlanContext.of(baxter, PlanOptions())
+    on = track(ctx, q0, T0, T1)
+    assert on.done
+    line = joint_line(q0, q1, ctx.bounds.step)
+    problem = RepairProblem(ctx, q0, T0, T1, on, [])
+    return baxter, problem, np.array(on.rows), np.array(line)
+
+
+def _deviation(robot, problem, rows):
+    poses = np.stack([robot.fk(q) for q in rows])
+    return combined_screw_deviation(poses, problem.T_start, problem.T_goal)
+
+
+def test_the_closest_reached_candidate_is_kept_with_its_deviation_by_fk(move):
+    robot, problem, on_rows, line = move
+    far = Fixed(line)
+    missed = Fixed(on_rows, reached=False)
+    problem.tried.clear()
+    chosen = select(problem, [far, missed])
+    assert chosen.best is not None
+    assert np.array_equal(np.array(chosen.best.rows), line)
+    assert chosen.best.deviation == pytest.approx(_deviation(robot, problem, line), rel=1e-9)
+    assert chosen.best.deviation > 1e-3 and not chosen.on_screw
+    assert chosen.iterations == 6  # an unreached candidate's solves count too
+
+
+def test_an_on_screw_candidate_ends_the_search_and_a_fallback_runs_only_without_one(move):
+    _, problem, on_rows, line = move
+    first, after, fallback = Fixed(on_rows), Fixed(line), Fixed(line, fallback=True)
+    problem.tried.clear()
+    chosen = select(problem, [first, after, fallback])
+    assert chosen.on_screw and (first.runs, after.runs, fallback.runs) == (1, 0, 0)
+    none, fallback = Fixed(line, reached=False), Fixed(line, fallback=True)
+    problem.tried.clear()
+    chosen = select(problem, [none, fallback])
+    assert fallback.runs == 1 and np.array_equal(np.array(chosen.best.rows), line)
