@@ -1,16 +1,15 @@
-"""The repair interface: one class a repair, tried in the order of ``PlanOptions.repairs``.
+"""The repair interface: one class a repair, chosen and ordered by ``PlanOptions.repairs``.
 
 When the limits block the screw, the planner builds one :class:`RepairProblem` (the blocked
 attempt and the goal configurations a multi-start IK found inside the limits) and hands it to
-each repair in turn. A repair returns a :class:`Candidate` path or None; :func:`~.select.select`
-keeps the reached candidate closest to the screw and stops at the first one that lies on it; a
-*fallback* repair runs only when no repair before it reached the goal.
+the repairs; each returns a :class:`Candidate` path or None, and :func:`~.select.select` keeps
+the reached candidate closest to the screw.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import ClassVar, NamedTuple, Protocol
 
 import numpy as np
@@ -57,9 +56,9 @@ class Candidate(NamedTuple):
         return self._replace(deviation=combined_screw_deviation(poses, T_start, T_goal))
 
 
-@dataclass
+@dataclass(frozen=True)
 class RepairProblem:
-    """What every repair of one blocked plan sees.
+    """What every repair of one blocked plan sees; no repair changes it.
 
     Attributes:
         ctx: The plan's robot, options, bounds and row QP.
@@ -69,8 +68,9 @@ class RepairProblem:
         blocked: The first tracking attempt, which stopped where the screw is blocked.
         goals: Goal configurations inside the limits (and the extra constraints), nearest to
             ``q_start`` first (max-norm).
-        tried: The reached candidates of the repairs run so far (initialisations for later ones).
-        tried_deviation: The least combined deviation (m-eq, by FK) among ``tried``.
+        reached: For a repair that ``refines``: the reached, measured candidates of every other
+            repair (it runs after them, whatever the order of ``PlanOptions.repairs``); empty for
+            the others.
     """
 
     ctx: PlanContext
@@ -79,15 +79,27 @@ class RepairProblem:
     T_goal: NDArray
     blocked: Track
     goals: list[IkSolution]
-    tried: list[Candidate] = field(default_factory=list)
-    tried_deviation: float = math.inf
+    reached: tuple[Candidate, ...] = ()
+
+    @property
+    def reached_deviation(self) -> float:
+        """The least :attr:`Candidate.deviation` among :attr:`reached` (inf if none)."""
+        return min((c.deviation for c in self.reached), default=math.inf)
 
 
 class RepairStrategy(Protocol):
-    """One repair: a class with its :class:`Repair` kind and a ``run`` method."""
+    """One repair: a class with its :class:`Repair` kind, its role and a ``run`` method.
+
+    Attributes:
+        kind: The repair's name.
+        fallback: True if it runs only when no other repair reached the goal.
+        refines: True if it starts from the other repairs' reached candidates
+            (:attr:`RepairProblem.reached`): it runs after every repair that does not.
+    """
 
     kind: ClassVar[Repair]
     fallback: ClassVar[bool]
+    refines: ClassVar[bool]
 
     def run(self, problem: RepairProblem) -> Candidate | None:
         """A repaired path for ``problem``, or None when this repair does not apply."""

@@ -32,6 +32,7 @@ class BlendRepair:
 
     kind: ClassVar[Repair] = Repair.BLEND
     fallback: ClassVar[bool] = False
+    refines: ClassVar[bool] = False
 
     def run(self, problem: RepairProblem) -> Candidate | None:
         iterations = 0

@@ -31,6 +31,7 @@ class DampedRepair:
 
     kind: ClassVar[Repair] = Repair.DAMPED
     fallback: ClassVar[bool] = False
+    refines: ClassVar[bool] = False
 
     def run(self, problem: RepairProblem) -> Candidate:
         ctx = problem.ctx

@@ -21,6 +21,7 @@ class JointSpaceRepair:
 
     kind: ClassVar[Repair] = Repair.JOINT_SPACE
     fallback: ClassVar[bool] = True
+    refines: ClassVar[bool] = False
 
     def run(self, problem: RepairProblem) -> Candidate | None:
         if problem.ctx.guarded:

@@ -18,6 +18,7 @@ class NullSpaceRepair:
 
     kind: ClassVar[Repair] = Repair.NULL_SPACE
     fallback: ClassVar[bool] = False
+    refines: ClassVar[bool] = False
 
     def run(self, problem: RepairProblem) -> Candidate:
         q_goal = problem.goals[0].q

@@ -19,8 +19,9 @@ class PathRepair:
 
     Starts: the blocked tracker's rows continued to a goal configuration, joint lines to the goal
     configurations, the screw tracked backwards from each, halves that meet, the branch graph's
-    path (:mod:`sclerp_qp.planning.path.branch_graph`; without extra rows) and every path an
-    earlier repair reached (so the result is never farther from the screw than theirs). Rows
+    path (:mod:`sclerp_qp.planning.path.branch_graph`; without extra rows) and every path another
+    repair reached (it ``refines``: it runs after them, so the result is never farther from the
+    screw than theirs). Rows
     keep the joint limits, the step bound and the row QP's extra limits (user limits, obstacle
     clearance) exactly. Where the result leaves the screw in position, a second pass at a low
     orientation weight looks for a path as far in the combined measure but nearer in position
@@ -30,6 +31,7 @@ class PathRepair:
 
     kind: ClassVar[Repair] = Repair.PATH
     fallback: ClassVar[bool] = False
+    refines: ClassVar[bool] = True
 
     def run(self, problem: RepairProblem) -> Candidate:
         ctx = problem.ctx
@@ -52,7 +54,7 @@ class PathRepair:
             problem.blocked.rows,
             lambda q, T_from, T_to: track(ctx, q, T_from, T_to).rows,
         )
-        starts += [np.array(c.rows) for c in problem.tried]
+        starts += [np.array(c.rows) for c in problem.reached]
         if not ctx.guarded:  # the graph ignores extra rows (obstacles, user limits)
             rng = np.random.default_rng(opts.seed)
             goals = [g.q for g in problem.goals]
@@ -69,6 +71,6 @@ class PathRepair:
             return Candidate([problem.q_start.copy()], self.kind, solves, False)
         if opts.path_optimizer.position_pass:
             best = tighten_position(
-                path, problem.q_start, best, starts, opts.path_optimizer, problem.tried_deviation
+                path, problem.q_start, best, starts, opts.path_optimizer, problem.reached_deviation
             )
         return Candidate(list(best.rows), self.kind, best.qp_solves, True)

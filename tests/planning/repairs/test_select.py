@@ -20,19 +20,14 @@ class Fixed:
     """A repair that returns the rows it was given and counts its runs."""
 
     kind: ClassVar[sq.Repair] = sq.Repair.BLEND
-    fallback: ClassVar[bool] = False
 
-    def __init__(self, rows, reached=True, fallback=False, solves=3):
-        self.rows, self.reached, self.fallback, self.solves, self.runs = (
-            rows,
-            reached,
-            fallback,
-            solves,
-            0,
-        )
+    def __init__(self, rows, reached=True, fallback=False, refines=False, solves=3):
+        self.rows, self.reached, self.fallback, self.refines = rows, reached, fallback, refines
+        self.solves, self.runs, self.seen = solves, 0, None
 
     def run(self, problem):
         self.runs += 1
+        self.seen = problem.reached
         return Candidate(list(self.rows), self.kind, self.solves, self.reached)
 
 
@@ -59,7 +54,6 @@ def test_the_closest_reached_candidate_is_kept_with_its_deviation_by_fk(move):
     robot, problem, on_rows, line = move
     far = Fixed(line)
     missed = Fixed(on_rows, reached=False)
-    problem.tried.clear()
     chosen = select(problem, [far, missed])
     assert chosen.best is not None
     assert np.array_equal(np.array(chosen.best.rows), line)
@@ -71,10 +65,27 @@ def test_the_closest_reached_candidate_is_kept_with_its_deviation_by_fk(move):
 def test_an_on_screw_candidate_ends_the_search_and_a_fallback_runs_only_without_one(move):
     _, problem, on_rows, line = move
     first, after, fallback = Fixed(on_rows), Fixed(line), Fixed(line, fallback=True)
-    problem.tried.clear()
     chosen = select(problem, [first, after, fallback])
     assert chosen.on_screw and (first.runs, after.runs, fallback.runs) == (1, 0, 0)
     none, fallback = Fixed(line, reached=False), Fixed(line, fallback=True)
-    problem.tried.clear()
     chosen = select(problem, [none, fallback])
     assert fallback.runs == 1 and np.array_equal(np.array(chosen.best.rows), line)
+
+
+def test_a_refining_repair_sees_every_other_reached_candidate_whatever_the_order(move):
+    _, problem, _, line = move
+    for order in ("refiner first", "refiner last"):
+        other, missed = Fixed(line), Fixed(line, reached=False)
+        refiner = Fixed(line[::-1], reached=False, refines=True)
+        rows = [other, missed]
+        select(problem, [refiner, *rows] if order == "refiner first" else [*rows, refiner])
+        assert len(refiner.seen) == 1 and np.array_equal(np.array(refiner.seen[0].rows), line)
+        assert other.seen == () and refiner.seen[0].deviation > 1e-3
+    assert problem.reached == ()  # the problem itself is never changed
+
+
+def test_a_fallback_given_first_still_runs_only_when_nothing_else_reached(move):
+    _, problem, _, line = move
+    fallback, other = Fixed(line, fallback=True), Fixed(line)
+    chosen = select(problem, [fallback, other])
+    assert fallback.runs == 0 and other.runs == 1 and chosen.best is not None
