@@ -2,6 +2,8 @@
 
 from pathlib import Path
 
+import pytest
+
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
@@ -39,6 +41,7 @@ def test_timing_block_runs():
     assert seq.duration > traj.duration
 
 
+@pytest.mark.slow
 def test_planning_many_paths_runs_and_equals_planning_one_by_one():
     code = _block("## Planning many paths").replace('backend="process"', 'backend="serial"')
     scope: dict = {"__name__": "__main__"}

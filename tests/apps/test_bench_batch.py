@@ -21,6 +21,7 @@ def _figures(record: dict) -> tuple[list, list]:
     return summary, failures
 
 
+@pytest.mark.slow
 def test_bench_plan_on_two_workers_writes_the_figures_of_one(tmp_path, monkeypatch) -> None:
     arms = {name: robots.BUNDLED[name] for name in ("baxter", "scara")}  # two arms: CI time
     monkeypatch.setattr(robots, "BUNDLED", arms)
@@ -53,6 +54,7 @@ def test_bench_plan_refuses_an_address_without_ray(capsys) -> None:
     assert "needs backend='ray'" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_bench_batch_quick_without_ray(tmp_path, monkeypatch) -> None:
     monkeypatch.setattr(bench_batch, "_start_ray", lambda: (None, None))
     monkeypatch.setattr(bench_batch, "WORKERS", (2,))

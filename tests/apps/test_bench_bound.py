@@ -60,6 +60,7 @@ def test_another_robot_or_too_few_cells_is_an_error_naming_it(scara):
         bound.planar_bound(scara, np.zeros(4), np.eye(4), cells=2)
 
 
+@pytest.mark.slow
 def test_quick_run_never_beats_the_bound_and_writes_its_table(tmp_path, capsys):
     table = bound.run(out_dir=tmp_path, quick=True)
     md = (tmp_path / "bench_bound.md").read_text(encoding="utf-8")

@@ -58,6 +58,7 @@ def test_stock_mink_loop_runs_in_a_scene_and_leaves_its_other_joints_at_qpos0() 
     np.testing.assert_array_equal(path.qpos[others], scene.model.qpos0[others])
 
 
+@pytest.mark.slow
 def test_quick_run_writes_both_files_with_every_column(tmp_path, monkeypatch) -> None:
     monkeypatch.setattr(bench, "OSQP_CASES", 1)
     table = bench.run(out_dir=tmp_path, cases=2, quick=True)

@@ -2,9 +2,12 @@
 
 import json
 
+import pytest
+
 from sclerp_qp.apps.bench import screw
 
 
+@pytest.mark.slow
 def test_quick_run_writes_table(tmp_path, capsys):
     table = screw.run(out_dir=tmp_path, quick=True)
     md = (tmp_path / "bench_screw.md").read_text(encoding="utf-8")

@@ -16,6 +16,7 @@ def test_no_cases_is_an_error_not_an_empty_table(tmp_path):
     assert not list(tmp_path.iterdir())
 
 
+@pytest.mark.slow
 def test_quick_run_writes_table(tmp_path, capsys):
     table = timing.run(out_dir=tmp_path, quick=True)
     md = (tmp_path / "bench_timing.md").read_text(encoding="utf-8")

@@ -119,6 +119,7 @@ def test_door_writes_timed_trajectories(door_run):
     assert summary["timing"]["methods"]["qp"]["duration_s"] == pytest.approx(total)
 
 
+@pytest.mark.usefixtures("quick_figures")
 def test_door_table_lists_every_method_and_move(tmp_path, capsys):
     """The table on stdout: one line per method and move; progress on stderr."""
     out = tmp_path / "qp-only"
@@ -137,6 +138,7 @@ def test_door_table_lists_every_method_and_move(tmp_path, capsys):
     assert not (out / "pinv").exists() and not (out / "comparison.png").exists()
 
 
+@pytest.mark.slow
 def test_door_as_a_subprocess_writes_every_file(tmp_path):
     out = tmp_path / "sub"
     done = subprocess.run(
@@ -170,7 +172,8 @@ def planar_goal(q) -> str:
     return f"{x},{y},0,{np.cos(c / 2)},0,0,{np.sin(c / 2)}"
 
 
-@pytest.mark.parametrize("suffix", [".json", ".toml"])
+@pytest.mark.usefixtures("quick_figures")
+@pytest.mark.parametrize("suffix", [".json", pytest.param(".toml", marks=pytest.mark.slow)])
 def test_plan_with_a_screw_description_file(tmp_path, suffix, capsys):
     if suffix == ".toml" and sys.version_info < (3, 11):
         pytest.skip("TOML needs tomllib (Python 3.11+)")
@@ -199,6 +202,7 @@ def test_plan_with_a_screw_description_file(tmp_path, suffix, capsys):
     assert "goal2" in capsys.readouterr().out
 
 
+@pytest.mark.usefixtures("quick_figures")
 def test_plan_times_one_trajectory_through_its_goals(tmp_path, capsys):
     """Two goals: the second move's timed CSV continues the first's clock; scales apply."""
     out = tmp_path / "plan"
@@ -226,6 +230,7 @@ def test_plan_times_one_trajectory_through_its_goals(tmp_path, capsys):
     assert (out / "qp" / "joints_timed.png").is_file()
 
 
+@pytest.mark.usefixtures("quick_figures")
 def test_plan_with_a_model_file(tmp_path):
     out = tmp_path / "mjcf"
     goal = "0.5,0.5,0.4,1,0,0,0"
@@ -350,6 +355,7 @@ def test_bad_screw_files(tmp_path, capsys):
     assert "lacking.json lacks the key(s) home" in line
 
 
+@pytest.mark.usefixtures("quick_figures")
 def test_output_folder_errors(tmp_path, capsys):
     a_file = tmp_path / "file.txt"
     a_file.write_text("x")
@@ -365,6 +371,7 @@ def test_output_folder_errors(tmp_path, capsys):
     assert (foreign / "keep.txt").read_text() == "mine" and (foreign / "qp" / "goal1.csv").is_file()
 
 
+@pytest.mark.slow
 def test_bad_input_as_a_subprocess(tmp_path):
     done = subprocess.run(
         [sys.executable, "-m", "sclerp_qp.apps.cli", *PLAN, "--goal", "1,2,3"],
@@ -392,6 +399,7 @@ def test_help_states_the_folder_and_quaternion_policies(capsys):
     assert "normalised, any other is refused" in text and ".toml" in text
 
 
+@pytest.mark.usefixtures("quick_figures")
 def test_plan_with_an_obstacle_keeps_clear(tmp_path, capsys):
     from sclerp_qp.apps.obstacle_scene import BALL, Q_GOAL, Q_START
     from sclerp_qp.geometry.dualquat import quat_from_matrix
@@ -414,6 +422,7 @@ def test_plan_with_an_obstacle_keeps_clear(tmp_path, capsys):
     np.testing.assert_allclose(arm.fk(rows[-1])[:3, 3], T[:3, 3], atol=2e-4)
 
 
+@pytest.mark.usefixtures("quick_figures")
 def test_view_plays_the_timed_motion_at_its_real_speed(tmp_path, monkeypatch, capsys):
     from sclerp_qp.apps import render
 

@@ -10,6 +10,8 @@ import pytest
 from sclerp_qp.apps import cli
 from sclerp_qp.apps.output import read_csv
 
+pytestmark = pytest.mark.usefixtures("quick_figures")
+
 SCARA = ["plan", "--robot", "scara", "--start", "0,0,0.1,0"]
 REACHABLE = "0.45,0.35,0.2,0,1,0,0"
 UNREACHABLE = "0.5,0,0.3,1,0,0,0"
@@ -74,14 +76,16 @@ def test_a_mujoco_compile_error_is_one_line(tmp_path, capsys):
     assert "bad format in attribute 'size'" in line and "Element 'geom'" in line
 
 
-@pytest.mark.parametrize("form", ["attached", "separate"])
-def test_a_negative_first_number_is_accepted(tmp_path, capsys, form):
+def test_a_negative_first_number_is_accepted(tmp_path, capsys):
     start, goal = "-0.1,0,0.1,0", "-0.05,0.5,0.2,0,1,0,0"
     pairs = [("--start", start), ("--goal", goal)]
-    given = [f"{k}={v}" for k, v in pairs] if form == "attached" else [t for p in pairs for t in p]
+    attached = ["plan", "--robot", "scara", *(f"{k}={v}" for k, v in pairs)]
+    separate = ["plan", "--robot", "scara", *(t for p in pairs for t in p)]
+    for argv in (attached, separate):
+        args = cli.build_parser().parse_args(cli._attach_negative_values(argv))
+        assert (args.start, args.goal) == (start, [goal])
     out = tmp_path / "out"
-    argv = ["plan", "--robot", "scara", *given, "--method", "qp", "--out", str(out)]
-    code, _, err = run(argv, capsys)
+    code, _, err = run([*separate, "--method", "qp", "--out", str(out)], capsys)
     assert code == 0, err
     np.testing.assert_allclose(read_csv(out / "qp" / "goal1.csv").q[0], [-0.1, 0, 0.1, 0])
 

@@ -30,6 +30,7 @@ def test_door_opening_keeps_the_hand_on_the_handle(tmp_path, capsys):
     assert (tmp_path / "qp" / "path.png").is_file() and (tmp_path / "summary.json").is_file()
 
 
+@pytest.mark.slow
 def test_compare_pinv_qp_shows_the_limit_violation(tmp_path):
     results = run_example("compare_pinv_qp", tmp_path)
     assert max(p.max_limit_violation for p in results["pinv"]) > 1.0  # e1 far below -0.05
@@ -53,6 +54,7 @@ def test_examples_default_to_results(name):
     assert f'"results/examples/{name}"' in source
 
 
+@pytest.mark.slow
 def test_mink_tasks_keeps_the_users_limits_on_every_row(tmp_path):
     module = runpy.run_path(str(EXAMPLES / "mink_tasks.py"), run_name="example")
     results = module["main"](str(tmp_path))

@@ -80,6 +80,7 @@ def test_unavailable_context_is_reported_not_raised_raw(scene):
     assert out == "available" or ("unavailable:" in out and "MUJOCO_GL=egl" in out)
 
 
+@pytest.mark.slow
 def test_door_renders_with_egl_in_a_subprocess(tmp_path):
     """``sclerp-qp door --render`` under MUJOCO_GL=egl writes key frames and GIFs."""
     out = tmp_path / "door"

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import mink
 import numpy as np
+import pytest
 
 import sclerp_qp
 from sclerp_qp.geometry.so3 import (
@@ -75,6 +76,7 @@ def _digests_with_blas_threads(threads: int) -> str:
     return run.stdout
 
 
+@pytest.mark.slow
 def test_reported_angles_do_not_depend_on_the_blas_thread_count():
     # Ray's actors run with one BLAS thread. pairwise_rotation_angles by BLAS matrix products
     # gave other last digits with one thread than with two (300 x 1001 pairs), so a plan's

@@ -267,6 +267,7 @@ def test_start_inside_an_obstacle_is_blocked_not_an_exception(arm):
 # --- the benchmark -------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_bench_quick_writes_its_table(tmp_path):
     from sclerp_qp.apps.bench import obstacles as bench
 

@@ -90,6 +90,7 @@ def _assert_same(expected, got) -> None:
             assert a == b, field.name
 
 
+@pytest.mark.slow
 def test_the_jobs_are_mixed(reference) -> None:
     statuses = {r.status for r in reference if isinstance(r, sq.PlanResult)}
     assert len(JOBS) == 24
@@ -98,6 +99,7 @@ def test_the_jobs_are_mixed(reference) -> None:
     assert sq.Status.REACHED in statuses and len({r.repair for r in reference[:18]}) > 1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("backend", "workers"), [("serial", None), ("process", 2)])
 def test_plan_many_equals_planning_one_by_one(reference, backend: str, workers) -> None:
     calls: list[tuple[int, int]] = []
@@ -110,6 +112,7 @@ def test_plan_many_equals_planning_one_by_one(reference, backend: str, workers) 
     assert calls == [(k, len(JOBS)) for k in range(1, len(JOBS) + 1)]
 
 
+@pytest.mark.slow
 def test_pinv_on_the_process_pool_equals_serial() -> None:
     jobs = JOBS[9:14]
     for expected, got in zip(
@@ -118,6 +121,7 @@ def test_pinv_on_the_process_pool_equals_serial() -> None:
         _assert_same(expected, got)
 
 
+@pytest.mark.slow
 def test_obstacles_on_the_process_pool_equal_serial() -> None:
     # The workers build their clearance models from the unpickled robot's spec.
     scene = sq.Robot.from_mjcf(SCENES / "baxter_obstacle.xml", ee_site="ee")
@@ -162,6 +166,7 @@ def _lost(context: object, job: int, exc: BaseException) -> str:
     return f"lost: {type(exc).__name__}"
 
 
+@pytest.mark.slow
 def test_a_dead_worker_fails_its_job_alone_not_the_batch() -> None:
     calls: list[tuple[int, int]] = []
     out = backends.map_jobs(
@@ -203,6 +208,7 @@ class _Unloadable:
         return (_refuse_to_load, ())
 
 
+@pytest.mark.slow
 def test_a_context_that_cannot_be_loaded_fails_every_job_and_returns() -> None:
     out = backends.map_jobs(_dies, _Unloadable(), [0, 1, 2], _lost, "process", 2)
     assert out == ["lost: RuntimeError"] * 3
@@ -253,6 +259,7 @@ def test_no_jobs_no_results() -> None:
     assert plan_many(ARM, [], backend="process") == []
 
 
+@pytest.mark.slow
 def test_ray_backend_equals_planning_one_by_one(reference) -> None:
     ray = pytest.importorskip("ray")
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)

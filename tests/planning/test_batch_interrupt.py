@@ -179,6 +179,7 @@ class _Child:
         self._stderr.close()
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(sys.platform == "win32", reason="SIGINT to another process needs POSIX")
 @pytest.mark.parametrize("backend", ["process", "ray"])
 def test_ctrl_c_stops_the_workers_and_raises_keyboard_interrupt(

@@ -45,6 +45,7 @@ def _plan(robot, q0, T, method="qp", **options):
     return res
 
 
+@pytest.mark.slow
 @FUZZ
 @given(
     q0=st.lists(st.floats(0.0, 1.0), min_size=7, max_size=7),
@@ -93,6 +94,7 @@ def test_any_option_value_is_taken_or_refused_by_name(option, value, method):
     _check(res, BAXTER, method)
 
 
+@pytest.mark.slow
 @FUZZ
 @given(
     center=st.tuples(*(st.floats(-1.5, 1.5),) * 3),
@@ -107,6 +109,7 @@ def test_obstacles_anywhere_give_a_status(center, radius, clearance):
         assert res.min_clearance >= clearance - 1e-4
 
 
+@pytest.mark.slow
 @FUZZ
 @given(
     n=st.integers(1, 5),

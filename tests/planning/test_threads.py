@@ -22,7 +22,7 @@ def _cases(robot: sq.Robot, count: int, seed: int) -> list[tuple[np.ndarray, np.
     return out
 
 
-@pytest.mark.parametrize("method", ["qp", "pinv"])
+@pytest.mark.parametrize("method", ["qp", pytest.param("pinv", marks=pytest.mark.slow)])
 def test_threads_planning_on_one_robot_give_the_serial_results(method):
     robot = sq.robots.baxter()
     cases = _cases(robot, 16, seed=7)
