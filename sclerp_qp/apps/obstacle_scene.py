@@ -25,8 +25,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..robot import bundled as robots
+from ..robot.mjcf import ENVIRONMENT_CONAFFINITY, ENVIRONMENT_CONTYPE, mjcf_comment
 from ..robot.obstacles import Sphere
-from ..robot.robot import ENVIRONMENT_CONAFFINITY, ENVIRONMENT_CONTYPE, Robot, mjcf_comment
+from ..robot.robot import Robot
 
 SCENE_FILE = "baxter_obstacle.xml"
 

@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 from ..errors import UnknownChoiceError
 from ..robot import bundled as robots
-from ..robot.robot import ENVIRONMENT_CONAFFINITY, ENVIRONMENT_CONTYPE, mjcf_comment, mjcf_numbers
+from ..robot.mjcf import ENVIRONMENT_CONAFFINITY, ENVIRONMENT_CONTYPE, mjcf_comment, mjcf_numbers
 
 HANDLE_POSITION = (0.0, robots.BAXTER.reach - 0.3, robots.BAXTER.wrist_height)
 """The seed's g_handle position ``(0, L - 0.3, l1 - l4 - l6)`` ≈ (0, 0.73717, 0.19135) m; its

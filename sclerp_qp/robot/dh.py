@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._checks import as_array, as_transform
 from ..errors import InvalidRobotError, UnknownChoiceError
-from .robot import JOINT_TYPES
+from .joints import JOINT_TYPES
 
 CONVENTIONS = ("standard", "modified")
 """The DH conventions :func:`dh_to_screws` understands."""

@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._checks import as_array, as_transform, check_positive
 from ..errors import InvalidInputError, InvalidObstacleError
-from .robot import ENVIRONMENT_CONAFFINITY, ENVIRONMENT_CONTYPE, mjcf_numbers
+from .mjcf import ENVIRONMENT_CONAFFINITY, ENVIRONMENT_CONTYPE, mjcf_numbers
 
 OBSTACLE_RGBA = (0.30, 0.60, 0.85, 0.6)
 """Colour of the obstacle geoms added to a model."""
@@ -246,7 +246,7 @@ def add_obstacles(spec: mujoco.MjSpec, obstacles: Sequence[Obstacle]) -> list[st
     """Add primitives to ``spec``'s world body as static environment geoms; return their names.
 
     An unnamed primitive ``i`` is called ``obstacle<i>``. The geoms get the environment's
-    collision bits (:data:`sclerp_qp.robot.robot.ENVIRONMENT_CONTYPE`), so MuJoCo's own contacts
+    collision bits (:data:`sclerp_qp.robot.mjcf.ENVIRONMENT_CONTYPE`), so MuJoCo's own contacts
     see them
     touch the robot.
 

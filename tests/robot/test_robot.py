@@ -18,13 +18,12 @@ from sclerp_qp.errors import (
     InvalidTransformError,
     UnknownChoiceError,
 )
-from sclerp_qp.robot.robot import (
+from sclerp_qp.robot.joints import (
     DEFAULT_ACCELERATION_LIMITS,
     DEFAULT_VELOCITY_LIMITS,
     UNLIMITED_HINGE_RANGE,
-    Robot,
-    mjcf_numbers,
 )
+from sclerp_qp.robot.robot import Robot
 
 # -- independent reference math -----------------------------------------------------------------
 
@@ -527,19 +526,3 @@ def test_from_mjcf_refuses_bad_joint_choices():
     fixed = "<mujoco><worldbody><site name='ee'/></worldbody></mujoco>"
     with pytest.raises(InvalidRobotError, match="not moved by any hinge or slide joint"):
         Robot.from_mjcf(fixed, "ee")
-
-
-@settings(max_examples=50, deadline=None)
-@given(x=st.floats(-1e6, 1e6, allow_nan=False))
-def test_mjcf_numbers_round_trip_within_one_ulp(x):
-    text = mjcf_numbers(x)
-    if abs(x) < 1e-15:
-        assert text == "0"
-    else:
-        assert abs(float(text) - x) <= np.spacing(abs(x))
-
-
-def test_mjcf_numbers_are_short_and_exact_where_it_matters():
-    assert mjcf_numbers([0.27035 - 0.069 - 0.010, 1.0, -0.0, 2 * np.pi]) == (
-        "0.19135 1 0 6.283185307179586"
-    )
