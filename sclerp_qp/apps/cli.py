@@ -256,20 +256,11 @@ def _door(args: argparse.Namespace) -> int:
 
 
 def _plan(args: argparse.Namespace) -> int:
-    from ..planning.planner import plan_sequence
-    from .output import (
-        format_table,
-        prepare_out_dir,
-        read_previous,
-        write_figures,
-        write_paths,
-        write_summary,
-        write_timed,
-    )
-    from .timed import check_timing_options, time_moves, timeline, timing_summary
+    from .output import format_table, prepare_out_dir
+    from .pipeline import TimingOptions, describe_goals, plan_methods, write_outputs
+    from .timed import timeline
 
-    timing = _timing_options(args)
-    check_timing_options(**timing)
+    timing = TimingOptions(**_timing_options(args), through=True)
     planner = _planner_options(args)
     if Path(args.robot).suffix.lower() in MODEL_FILES and not args.ee:
         raise InvalidInputError(f"--ee SITE is required with the model file {args.robot!r}")
@@ -283,86 +274,82 @@ def _plan(args: argparse.Namespace) -> int:
     options.update(planner)
     moves = tuple(f"goal{i}" for i in range(1, len(goals) + 1))
     out = prepare_out_dir(args.out, args.force)
-    results = {}
-    for method in _methods(args.method):
-        with stage(f"planning {len(goals)} goal(s) with {method}", bar=True) as report:
-            bar = {"progress": report} if report else {}
-            plans = plan_sequence(robot, q_start, goals, method=method, **options, **bar)
-            results[method] = tuple(plans)
-    previous = read_previous(out)
-    scales = {k: v for k, v in timing.items() if k != "dt"}
-    with stage("timing the moves with toppra"):
-        timed = {m: time_moves(robot, p, through=True, **scales) for m, p in results.items()}
-    with stage("writing CSVs and figures"):
-        summaries = write_paths(out, robot.names, moves, results)
-        files = [out / s.csv for s in summaries]
-        files += write_figures(
-            out, robot, moves, results, Path(args.robot).stem, obstacles=tuple(obstacles)
-        )
-        summaries, timed_files = write_timed(
-            out, robot, moves, timed, summaries, args.dt, Path(args.robot).stem
-        )
-        files += timed_files
-    note = ""
-    qpos = {m: _robot_qpos(robot, plans) for m, plans in results.items()}
-    if args.render:
-        from .plots import link_points
-        from .render import GIF_FRAME_SECONDS, Camera, RenderUnavailable, render_motion, scene_model
-
-        try:
-            with stage("rendering"):
-                model = scene_model(robot.spec, robot.ee_site, goals, obstacles=obstacles)
-                seen = [link_points(robot, q_start), *(T[:3, 3] for T in goals)]
-                seen += [p.poses[:, :3, 3] for plans in results.values() for p in plans]
-                camera = Camera.framing(np.vstack(seen))
-                for method, plans in results.items():
-                    t, q, _, _, _, starts = timeline(timed[method], GIF_FRAME_SECONDS)
-                    ends = [int(np.argmin(np.abs(t - s))) for s in starts[1:]] + [len(t) - 1]
-                    rows = [0, *(np.cumsum([p.rows for p in plans]) - 1).tolist()]
-                    files += render_motion(
-                        model,
-                        _robot_qpos(robot, [q]),
-                        [0, *ends],
-                        ["start", *moves],
-                        out / method,
-                        camera,
-                        frame_seconds=GIF_FRAME_SECONDS,
-                        stills=qpos[method][rows],
-                    )
-        except RenderUnavailable as exc:
-            note = f"renders skipped: {exc}"
-    files.append(
-        write_summary(
-            out,
-            summaries,
-            files,
-            previous,
-            robot=args.robot,
-            joints=list(robot.names),
-            q_start=q_start.tolist(),
-            goals={m: T.round(12).tolist() for m, T in zip(moves, goals, strict=True)},
-            obstacles=[_describe_obstacle(o) for o in obstacles],
-            clearance=args.clearance if obstacles else None,
-            timing=timing_summary(timed, through=True, **timing),
-            render_note=note,
-        )
+    results = plan_methods(
+        robot,
+        q_start,
+        goals,
+        _methods(args.method),
+        lambda method: f"planning {len(goals)} goal(s) with {method}",
+        stage,
+        **options,
     )
-    print(format_table(summaries))
-    _timing_notes(summaries)
-    if note:
-        _note(note)
-    print(f"wrote {len(files)} files to {out}")
+    written = write_outputs(
+        out,
+        robot,
+        moves,
+        results,
+        timing,
+        title=Path(args.robot).stem,
+        obstacles=obstacles,
+        stage=stage,
+        render=_plan_render(robot, q_start, goals, obstacles, moves) if args.render else None,
+        summary={
+            "robot": args.robot,
+            "joints": list(robot.names),
+            "q_start": q_start.tolist(),
+            "goals": describe_goals(moves, goals, 12),
+            "obstacles": [_describe_obstacle(o) for o in obstacles],
+            "clearance": args.clearance if obstacles else None,
+        },
+    )
+    print(format_table(written.summaries))
+    _timing_notes(written.summaries)
+    if written.render_note:
+        _note(written.render_note)
+    print(f"wrote {len(written.files)} files to {out}")
     if args.view:
         from .render import RenderUnavailable, view
 
         try:
             from .render import GIF_FRAME_SECONDS
 
-            t, q, *_ = timeline(next(iter(timed.values())), GIF_FRAME_SECONDS)
+            t, q, *_ = timeline(next(iter(written.timed.values())), GIF_FRAME_SECONDS)
             view(robot.model, _robot_qpos(robot, [q]), seconds=float(t[-1]))
         except RenderUnavailable as exc:
             _note(f"--view: {exc}")
     return _exit_status(results, moves)
+
+
+def _plan_render(robot, q_start, goals, obstacles, moves):
+    """The renders of ``plan``: key frames and a GIF per method in the robot's own model."""
+    from .pipeline import RenderStep
+    from .plots import link_points
+    from .render import GIF_FRAME_SECONDS, Camera, render_motion, scene_model
+    from .timed import timeline
+
+    def draw(results, timed, out: Path) -> list[Path]:
+        model = scene_model(robot.spec, robot.ee_site, goals, obstacles=obstacles)
+        seen = [link_points(robot, q_start), *(T[:3, 3] for T in goals)]
+        seen += [p.poses[:, :3, 3] for plans in results.values() for p in plans]
+        camera = Camera.framing(np.vstack(seen))
+        files = []
+        for method, plans in results.items():
+            t, q, _, _, _, starts = timeline(timed[method], GIF_FRAME_SECONDS)
+            ends = [int(np.argmin(np.abs(t - s))) for s in starts[1:]] + [len(t) - 1]
+            rows = [0, *(np.cumsum([p.rows for p in plans]) - 1).tolist()]
+            files += render_motion(
+                model,
+                _robot_qpos(robot, [q]),
+                [0, *ends],
+                ["start", *moves],
+                out / method,
+                camera,
+                frame_seconds=GIF_FRAME_SECONDS,
+                stills=_robot_qpos(robot, plans)[rows],
+            )
+        return files
+
+    return RenderStep("rendering", draw)
 
 
 def _describe_obstacle(obstacle) -> dict[str, object] | str:

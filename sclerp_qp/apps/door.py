@@ -28,23 +28,14 @@ from numpy.typing import NDArray
 
 from ..errors import InvalidInputError, UnknownChoiceError
 from ..geometry.so3 import rotation_angle
-from ..planning.planner import plan_sequence
 from ..planning.result import PlanResult
 from ..robot import bundled as robots
 from ..robot.bundled import BAXTER
-from .output import (
-    MoveSummary,
-    format_table,
-    prepare_out_dir,
-    read_previous,
-    write_figures,
-    write_paths,
-    write_summary,
-    write_timed,
-)
-from .render import GIF_FRAME_SECONDS, RenderUnavailable, render_motion, scene_model
+from .output import MoveSummary, format_table, prepare_out_dir
+from .pipeline import RenderStep, TimingOptions, describe_goals, plan_methods, write_outputs
+from .render import GIF_FRAME_SECONDS, render_motion, scene_model
 from .scenes import scene_path
-from .timed import TimedMove, check_timing_options, time_moves, timeline, timing_summary
+from .timed import TimedMove, timeline
 
 L_REACH = BAXTER.reach
 """The seed's L = l2 + l3 + l5 + l8 (m): the hand's horizontal reach at the home pose."""
@@ -416,8 +407,7 @@ def run_door(
         UnknownChoiceError: For an unknown method or task.
         OutputFolderError: If the folder cannot be written (see ``prepare_out_dir``).
     """
-    stage = progress or (lambda _message: nullcontext())
-    check_timing_options(dt, velocity_scale, acceleration_scale)
+    timing = TimingOptions(dt, velocity_scale, acceleration_scale, through=False)
     methods = tuple(dict.fromkeys(methods))
     for method in methods:
         if method not in METHODS:
@@ -428,53 +418,48 @@ def run_door(
         task = hinge_task(scene=scene) if task == "hinge" else get_task(task)
     out = prepare_out_dir(out_dir, force)
 
-    results: dict[str, tuple[PlanResult, ...]] = {}
-    for method in methods:
-        with stage(
+    def stage(message: str, bar: bool = False) -> AbstractContextManager[object]:
+        return progress(message) if progress is not None else nullcontext()
+
+    results = plan_methods(
+        robot,
+        task.q_start,
+        task.goals,
+        methods,
+        lambda method: (
             f"planning the {task.name} door task with {method} ({len(task.moves)} moves)"
-        ) as report:
-            bar = {"progress": report} if callable(report) else {}
-            results[method] = tuple(
-                plan_sequence(robot, task.q_start, task.goals, method=method, **options, **bar)
-            )
+        ),
+        stage,
+        **options,
+    )
     gaps = {
         (method, move): scene.handle_gap(plan.q)
         for method, plans in results.items()
         for move, plan in zip(task.move_names, plans, strict=True)
         if move != "approach"
     }
-    scales = {"velocity_scale": velocity_scale, "acceleration_scale": acceleration_scale}
-    with stage("timing the moves with toppra"):
-        timed = {m: time_moves(robot, plans, **scales) for m, plans in results.items()}
-    previous = read_previous(out)
-    with stage("writing CSVs and figures"):
-        summaries = write_paths(out, robot.names, task.move_names, results)
-        files = [out / s.csv for s in summaries]
-        files += write_figures(out, robot, task.move_names, results, f"{task.name} door task")
-        summaries, timed_files = write_timed(
-            out, robot, task.move_names, timed, summaries, dt, f"{task.name} door task"
+    written = write_outputs(
+        out,
+        robot,
+        task.move_names,
+        results,
+        timing,
+        title=f"{task.name} door task",
+        stage=stage,
+        render=RenderStep(
+            "rendering the door scene",
+            lambda results, timed, out: render_door(scene, task, results, out, timed),
         )
-        files += timed_files
-    note = ""
-    if render:
-        try:
-            with stage("rendering the door scene"):
-                files += render_door(scene, task, results, out, timed)
-        except RenderUnavailable as exc:
-            note = f"renders skipped: {exc}"
-    files.append(
-        write_summary(
-            out,
-            summaries,
-            files,
-            previous,
-            task=task.name,
-            robot="baxter",
-            joints=list(robot.names),
-            door_angle_deg=math.degrees(task.door_angle),
-            knob_angle_deg=math.degrees(task.knob_angle),
-            goals={m.name: m.T_goal.round(9).tolist() for m in task.moves},
-            handle_gap={
+        if render
+        else None,
+        summary={
+            "task": task.name,
+            "robot": "baxter",
+            "joints": list(robot.names),
+            "door_angle_deg": math.degrees(task.door_angle),
+            "knob_angle_deg": math.degrees(task.knob_angle),
+            "goals": describe_goals(task.move_names, task.goals, 9),
+            "handle_gap": {
                 f"{method}/{move}": {
                     "max_position_m": g.position,
                     "max_orientation_rad": g.orientation,
@@ -484,11 +469,18 @@ def run_door(
                 }
                 for (method, move), g in gaps.items()
             },
-            timing=timing_summary(timed, dt, velocity_scale, acceleration_scale, through=False),
-            render_note=note,
-        )
+        },
     )
-    return DoorReport(task, out, results, summaries, gaps, tuple(files), note, timed)
+    return DoorReport(
+        task,
+        out,
+        results,
+        written.summaries,
+        gaps,
+        written.files,
+        written.render_note,
+        written.timed,
+    )
 
 
 def door_playback(scene: DoorScene, task: DoorTask, plans: Sequence[PlanResult]) -> NDArray:
