@@ -1,8 +1,9 @@
 """The seed's pseudo-inverse iteration against the QP on the seed's own door task.
 
 Run ``python examples/compare_pinv_qp.py [OUT]``; writes ``comparison.png`` and the CSVs into
-``results/examples/compare_pinv_qp/`` (or OUT). pinv reaches every goal but leaves the joint
-limits (it drives e1 far below -0.05 rad); qp reaches them inside the limits.
+``out/examples/compare_pinv_qp/`` (or OUT; ``results/examples/compare_pinv_qp`` holds the committed
+ones). pinv reaches every goal but leaves the joint limits (it drives e1 far below -0.05 rad); qp
+reaches them inside the limits.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from sclerp_qp.apps import output, plots
 from sclerp_qp.apps.door import seed_task
 
 
-def main(out_dir: str = "results/examples/compare_pinv_qp") -> dict:
+def main(out_dir: str = "out/examples/compare_pinv_qp") -> dict:
     arm = robots.baxter()
     task = seed_task()
     results = {

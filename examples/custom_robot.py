@@ -2,8 +2,8 @@
 
 The arm is the UR5 of Modern Robotics, Example 4.5: screw axes ω_i through points q_i in the base
 frame at q = 0, and the home pose M. Run ``python examples/custom_robot.py [OUT]``; writes into
-``results/examples/custom_robot/`` (or OUT). The same description in a JSON or TOML file works with
-``sclerp-qp plan --robot arm.json ...``.
+``out/examples/custom_robot/`` (or OUT; ``results/examples/custom_robot`` holds the committed ones).
+The same description in a JSON or TOML file works with ``sclerp-qp plan --robot arm.json ...``.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ ARM = sclerp_qp.Robot.from_screws(
 )
 
 
-def main(out_dir: str = "results/examples/custom_robot") -> dict:
+def main(out_dir: str = "out/examples/custom_robot") -> dict:
     q_start = np.array([0.0, -0.6, 1.2, -0.6, 0.4, 0.0])
     # Two goals the arm can reach: the poses of two known configurations.
     goals = [ARM.fk([0.8, -0.9, 1.4, -0.3, 0.9, 0.5]), ARM.fk([-0.5, -1.2, 1.0, 0.4, 1.2, -0.6])]

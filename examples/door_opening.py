@@ -1,7 +1,8 @@
 """Open the hinged door with Baxter: three ScLERP moves, each step a QP with hard joint limits.
 
 Run ``python examples/door_opening.py [OUT]``; writes CSVs, figures and a summary into
-``results/examples/door_opening/`` (or OUT). ``sclerp-qp door --task hinge`` does the same and more.
+``out/examples/door_opening/`` (or OUT; ``results/examples/door_opening`` holds the committed ones).
+``sclerp-qp door --task hinge`` does the same and more.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from sclerp_qp.apps import output
 from sclerp_qp.apps.door import default_scene, hinge_task
 
 
-def main(out_dir: str = "results/examples/door_opening") -> dict:
+def main(out_dir: str = "out/examples/door_opening") -> dict:
     arm = robots.baxter()
     scene = default_scene(arm)  # scenes/baxter_door.xml: the leaf on door_hinge, the knob
     task = hinge_task(np.radians(22.5), scene=scene)  # the handle's poses on the turning leaf

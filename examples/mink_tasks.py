@@ -8,10 +8,11 @@ Two limits that only mink's vocabulary makes easy to state, added to every row's
   axis, stays below a shelf at ``z = 0.40 m``: ``z + J_z v <= z_max`` with ``J_z`` the z row of
   the point's translational Jacobian.
 
-The hand still follows the handle's screws (the arm's seventh joint gives the room), every row
-keeps both limits, and the figure shows the shoulder's step and the elbow's height per row with
-and without them. Run ``python examples/mink_tasks.py [OUT]``; writes ``mink_tasks.png`` and the
-CSVs into ``results/examples/mink_tasks/`` (or OUT).
+The hand still follows the handle's screws (the arm's seventh joint gives the room), every row keeps
+both limits, and the figure shows the shoulder's step and the elbow's height per row with and
+without them. Run ``python examples/mink_tasks.py [OUT]``; writes ``mink_tasks.png`` and the CSVs
+into ``out/examples/mink_tasks/`` (or OUT; ``results/examples/mink_tasks`` holds the committed
+ones).
 """
 
 from __future__ import annotations
@@ -58,7 +59,7 @@ class ElbowBelow(mink.Limit):
         return mink.Constraint(G=G, h=h)
 
 
-def main(out_dir: str = "results/examples/mink_tasks") -> dict:
+def main(out_dir: str = "out/examples/mink_tasks") -> dict:
     arm = sq.robots.baxter()
     task = hinge_task(np.radians(22.5), scene=default_scene(arm))
     slow = mink.VelocityLimit(arm.model, {"s0": SHOULDER_STEP, "s1": SHOULDER_STEP})

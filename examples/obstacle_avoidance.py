@@ -7,7 +7,7 @@ the screw.
 
 Run ``python examples/obstacle_avoidance.py [OUT]``; writes ``paths.png`` (each arm at its row
 closest to the ball, and the ball) and ``clearance.png`` (the robot-ball distance per row) into
-``results/obstacles/`` (or OUT).
+``out/examples/obstacle_avoidance/`` (or OUT; ``results/obstacles`` holds the committed ones).
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ def draw_sphere(ax, ball: Sphere, colour: str = "tab:cyan") -> None:
     ax.plot_wireframe(x, y, z, color=colour, lw=0.5, alpha=0.6)
 
 
-def main(out_dir: str = "results/obstacles") -> dict:
+def main(out_dir: str = "out/examples/obstacle_avoidance") -> dict:
     arm = sclerp_qp.Robot.from_mjcf(scene_file(), "ee")  # Baxter and the geom "ball"
     task = obstacle_task(arm)
     plans = {

@@ -40,6 +40,10 @@ __all__ = ["build_parser", "load_robot", "main", "parse_goal", "parse_obstacle",
 QUATERNION_TOLERANCE = 1e-3
 """A goal quaternion whose norm is within this of 1 is normalised; any other is refused."""
 
+OUT = "out"
+"""Where the commands write by default: a folder the repository ignores, so that a run leaves the
+checkout clean (``results/`` holds the committed outputs, written with ``--out results/...``)."""
+
 FOLDER_POLICY = (
     "An existing folder is written into if it is empty, holds an earlier sclerp-qp output or "
     "what an interrupted run left; any other non-empty folder is refused unless --force is "
@@ -651,7 +655,9 @@ def _bench_command(
 ) -> argparse.ArgumentParser:
     """A ``bench`` subcommand with ``--out``, ``--quick`` and, given ``cases``, ``--cases``."""
     p = bench_sub.add_parser(name, help=help)
-    p.add_argument("--out", default="results", help="output folder (default: results)")
+    p.add_argument(
+        "--out", default=OUT, help=f"output folder (default: {OUT}; the committed tables: results)"
+    )
     if cases is not None:
         p.add_argument("--cases", type=_positive_int, default=cases[0], help=cases[1])
     p.add_argument("--quick", action="store_true", help="a few cases, for a smoke test")
@@ -678,7 +684,7 @@ def build_parser() -> argparse.ArgumentParser:
         "DIR/<method>/path.png, joints.png and joints_timed.png, DIR/comparison.png and "
         "DIR/summary.json. " + FOLDER_POLICY,
     )
-    _add_output_options(door, "results/door")
+    _add_output_options(door, f"{OUT}/door")
     _add_planner_options(door)
     door.add_argument(
         "--task",
@@ -748,7 +754,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="M",
         help="clearance (m, >= 0, default 0.01)",
     )
-    _add_output_options(plan, "results/plan")
+    _add_output_options(plan, f"{OUT}/plan")
     _add_planner_options(plan)
     plan.set_defaults(func=_plan)
 

@@ -366,7 +366,7 @@ def default_scene(robot=None) -> DoorScene:
 
 
 def run_door(
-    out_dir: str | Path = "results/door",
+    out_dir: str | Path = "out/door",
     methods: Sequence[str] = METHODS,
     task: DoorTask | str = "seed",
     *,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib
+import inspect
 import json
 import os
 import subprocess
@@ -14,7 +16,7 @@ import pytest
 
 from sclerp_qp import robots
 from sclerp_qp.apps import cli
-from sclerp_qp.apps.door import MOVES, seed_task
+from sclerp_qp.apps.door import MOVES, run_door, seed_task
 from sclerp_qp.apps.output import POSE_COLUMNS, read_csv, read_timed_csv
 from sclerp_qp.timing.path import polyline_distance
 
@@ -435,3 +437,28 @@ def test_view_plays_the_timed_motion_at_its_real_speed(tmp_path, monkeypatch, ca
     summary = json.loads((out / "summary.json").read_text())
     assert seconds == pytest.approx(summary["timing"]["methods"]["qp"]["duration_s"])
     assert len(qpos) == pytest.approx(seconds / render.GIF_FRAME_SECONDS + 1, abs=1.0)
+
+
+BENCHES = ("screw", "plan", "obstacles", "timing", "step", "batch", "reach", "bound")
+
+
+def test_every_command_writes_into_the_ignored_out_folder_by_default():
+    """A run in a fresh clone leaves the checkout clean: results/ only when named."""
+    assert "out/" in (REPO / ".gitignore").read_text().splitlines()
+    parser = cli.build_parser()
+    defaults = {
+        "door": parser.parse_args(["door"]).out,
+        "plan": parser.parse_args([*PLAN, "--goal", "0,0,0,1,0,0,0"]).out,
+    }
+    for name in BENCHES:
+        defaults[f"bench {name}"] = parser.parse_args(["bench", name]).out
+    assert defaults == {
+        "door": "out/door",
+        "plan": "out/plan",
+        **{k: "out" for k in defaults if k.startswith("bench")},
+    }
+    runs = [run_door] + [importlib.import_module(f"sclerp_qp.apps.bench.{n}").run for n in BENCHES]
+    assert [inspect.signature(r).parameters["out_dir"].default for r in runs] == [
+        "out/door",
+        *["out"] * len(BENCHES),
+    ]

@@ -48,10 +48,10 @@ def test_custom_robot_reaches_its_goals(tmp_path):
     assert (tmp_path / "qp" / "joints.png").is_file()
 
 
-@pytest.mark.parametrize("name", ["door_opening", "compare_pinv_qp", "custom_robot", "mink_tasks"])
-def test_examples_default_to_results(name):
-    source = (EXAMPLES / f"{name}.py").read_text()
-    assert f'"results/examples/{name}"' in source
+@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.py")), ids=lambda p: p.stem)
+def test_examples_default_to_the_ignored_out_folder(path):
+    main = runpy.run_path(str(path), run_name="example")["main"]
+    assert main.__defaults__ == (f"out/examples/{path.stem}",)
 
 
 @pytest.mark.slow

@@ -1,1 +1,2 @@
-"""Benchmarks: each prints a table and writes it to ``results/``."""
+"""Benchmarks: each prints a table and writes it to ``out/`` (``--out results`` for the committed
+tables)."""

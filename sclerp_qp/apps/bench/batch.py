@@ -122,7 +122,7 @@ class Transfer(NamedTuple):
     load_us: float
 
 
-def run(out_dir: str | Path = "results", cases: int = 96, quick: bool = False) -> str:
+def run(out_dir: str | Path = "out", cases: int = 96, quick: bool = False) -> str:
     """Run the batch benchmark, print its tables and write ``bench_batch.md``.
 
     Args:

@@ -220,7 +220,7 @@ class CaseBound:
     mink_success: bool
 
 
-def run(out_dir: str | Path = "results", cases: int = 100, quick: bool = False) -> str:
+def run(out_dir: str | Path = "out", cases: int = 100, quick: bool = False) -> str:
     """Run the benchmark, write ``bench_bound.md`` and ``.json`` to ``out_dir``; the table."""
     count = QUICK_CASES if quick else cases
     if count < 1:

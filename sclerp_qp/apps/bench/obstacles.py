@@ -222,7 +222,7 @@ def summarize(arm: str, ball_set: str, column: str, outcomes: Sequence[Outcome])
     )
 
 
-def run(out_dir: str | Path = "results", cases: int = 40, quick: bool = False) -> str:
+def run(out_dir: str | Path = "out", cases: int = 40, quick: bool = False) -> str:
     """Run the benchmark, print it, write ``bench_obstacles.md`` and ``bench_obstacles.json``.
 
     Args:

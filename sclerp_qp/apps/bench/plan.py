@@ -366,7 +366,7 @@ class Failure:
 
 
 def run(
-    out_dir: str | Path = "results",
+    out_dir: str | Path = "out",
     cases: int = 100,
     quick: bool = False,
     workers: int = 1,

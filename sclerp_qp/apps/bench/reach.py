@@ -94,7 +94,7 @@ def _reaches(robot: Robot, q: np.ndarray, T_goal: np.ndarray) -> bool:
     return inside and ep <= POSITION_TOLERANCE and ew <= ORIENTATION_TOLERANCE
 
 
-def run(out_dir: str | Path = "results", cases: int = 250, quick: bool = False) -> str:
+def run(out_dir: str | Path = "out", cases: int = 250, quick: bool = False) -> str:
     """Run the benchmark, write ``bench_reach.md`` and ``.json`` to ``out_dir``; the table."""
     count = QUICK_CASES if quick else cases
     if count < 1:

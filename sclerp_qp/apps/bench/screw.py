@@ -59,7 +59,7 @@ def _random_pose(rng: np.random.Generator) -> mink.SE3:
     return mink.SE3(np.concatenate([q / np.linalg.norm(q), rng.uniform(-1.0, 1.0, 3)]))
 
 
-def run(out_dir: str | Path = "results", quick: bool = False) -> str:
+def run(out_dir: str | Path = "out", quick: bool = False) -> str:
     """Time ScLERP against mink, print a markdown table, write ``bench_screw.md`` and ``.json``.
 
     Args:

@@ -166,7 +166,7 @@ def _arm(name: str, robot: Robot, count: int, repeats: int) -> list[Timing]:
     return timings
 
 
-def run(out_dir: str | Path = "results", quick: bool = False) -> str:
+def run(out_dir: str | Path = "out", quick: bool = False) -> str:
     """Time the row QPs of every bundled arm, print a table, write ``bench_step.md`` / ``.json``.
 
     Args:

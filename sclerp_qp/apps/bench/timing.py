@@ -143,7 +143,7 @@ def _local_goal(robot, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray
     return q0, robot.fk(np.clip(q0 + rng.uniform(-0.5, 0.5, robot.n), lo, hi))
 
 
-def run(out_dir: str | Path = "results", cases: int = 20, quick: bool = False) -> str:
+def run(out_dir: str | Path = "out", cases: int = 20, quick: bool = False) -> str:
     """Time random local moves on every bundled arm, print and write ``bench_timing.md``/``.json``.
 
     Args:
