@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import sclerp_qp as sq
-from sclerp_qp.apps import cli
+from sclerp_qp.apps.parser import build_parser
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
@@ -162,4 +162,4 @@ def test_the_regeneration_commands_name_the_committed_folders():
             benches.add(argv[2])
     assert examples == {p.name for p in (ROOT / "examples").glob("*.py")}
     assert commands == {"door", "bench"}
-    assert benches == set(_subcommands(_subcommands(cli.build_parser())["bench"]))
+    assert benches == set(_subcommands(_subcommands(build_parser())["bench"]))

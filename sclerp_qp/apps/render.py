@@ -343,3 +343,12 @@ def view(model: mujoco.MjModel, qpos: NDArray, seconds: float = 6.0) -> None:
                     time.sleep(dt)
     except Exception as exc:  # GLFW errors come as RuntimeError or mujoco.FatalError.
         raise RenderUnavailable(f"the viewer could not open a window: {exc}") from exc
+
+
+def robot_qpos(robot, paths: Sequence) -> NDArray[np.float64]:
+    """The model's ``qpos`` for every row of ``paths`` (plans or (N, n) arrays, one after the
+    other): ``model.qpos0`` with the robot's joints set, a scene's other joints at rest."""
+    q = np.vstack([p if isinstance(p, np.ndarray) else p.q for p in paths])
+    qpos = np.tile(robot.model.qpos0, (len(q), 1))
+    qpos[:, robot.qpos_adr] = q
+    return qpos

@@ -16,8 +16,11 @@ import pytest
 
 from sclerp_qp import robots
 from sclerp_qp.apps import cli
+from sclerp_qp.apps.arguments import parse_goal
 from sclerp_qp.apps.door import MOVES, run_door, seed_task
 from sclerp_qp.apps.output import POSE_COLUMNS, read_csv, read_timed_csv
+from sclerp_qp.apps.parser import build_parser
+from sclerp_qp.robot.files import load_robot
 from sclerp_qp.timing.path import polyline_distance
 
 REPO = Path(__file__).resolve().parents[2]
@@ -190,7 +193,7 @@ def test_plan_with_a_screw_description_file(tmp_path, suffix, capsys):
     for q in goals:
         argv += [f"--goal={planar_goal(q)}"]
     assert cli.main(argv) == 0
-    arm = cli.load_robot(str(path))
+    arm = load_robot(str(path))
     for method in METHODS:
         for k in (1, 2):
             csv = read_csv(out / method / f"goal{k}.csv")
@@ -245,7 +248,7 @@ def test_plan_with_a_model_file(tmp_path):
 
 
 def test_goal_parsing_normalises_a_nearly_unit_quaternion():
-    T = cli.parse_goal("0.1,0.2,0.3,0.7071,0,0,0.7071")
+    T = parse_goal("0.1,0.2,0.3,0.7071,0,0,0.7071")
     np.testing.assert_allclose(T[:3, :3], [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-9)
     np.testing.assert_allclose(T[:3, 3], [0.1, 0.2, 0.3])
 
@@ -408,7 +411,7 @@ def test_plan_with_an_obstacle_keeps_clear(tmp_path, capsys):
     from sclerp_qp.ik.collision import ObstacleAvoidance
     from sclerp_qp.robot.obstacles import Sphere
 
-    arm = cli.load_robot("baxter")
+    arm = load_robot("baxter")
     T = arm.fk(np.array(Q_GOAL))
     goal = ",".join(f"{v:.12f}" for v in [*T[:3, 3], *quat_from_matrix(T[:3, :3])])
     ball = f"sphere:{','.join(str(v) for v in BALL.center)},{BALL.radius}"
@@ -445,7 +448,7 @@ BENCHES = ("screw", "plan", "obstacles", "timing", "step", "batch", "reach", "bo
 def test_every_command_writes_into_the_ignored_out_folder_by_default():
     """A run in a fresh clone leaves the checkout clean: results/ only when named."""
     assert "out/" in (REPO / ".gitignore").read_text().splitlines()
-    parser = cli.build_parser()
+    parser = build_parser()
     defaults = {
         "door": parser.parse_args(["door"]).out,
         "plan": parser.parse_args([*PLAN, "--goal", "0,0,0,1,0,0,0"]).out,

@@ -8,7 +8,10 @@ import numpy as np
 import pytest
 
 from sclerp_qp.apps import cli
+from sclerp_qp.apps.arguments import attach_negative_values
 from sclerp_qp.apps.output import read_csv
+from sclerp_qp.apps.parser import build_parser
+from sclerp_qp.apps.stage import stage
 
 pytestmark = pytest.mark.usefixtures("quick_figures")
 
@@ -82,7 +85,7 @@ def test_a_negative_first_number_is_accepted(tmp_path, capsys):
     attached = ["plan", "--robot", "scara", *(f"{k}={v}" for k, v in pairs)]
     separate = ["plan", "--robot", "scara", *(t for p in pairs for t in p)]
     for argv in (attached, separate):
-        args = cli.build_parser().parse_args(cli._attach_negative_values(argv))
+        args = build_parser().parse_args(attach_negative_values(argv))
         assert (args.start, args.goal) == (start, [goal])
     out = tmp_path / "out"
     code, _, err = run([*separate, "--method", "qp", "--out", str(out)], capsys)
@@ -248,7 +251,7 @@ def test_an_atomic_write_leaves_the_old_file_when_interrupted(tmp_path):
 
 
 def test_the_progress_bar_stays_off_a_pipe(capsys):
-    with cli.stage("planning", bar=True) as report:
+    with stage("planning", bar=True) as report:
         pass
     err = capsys.readouterr().err
     assert report is None and "%|" not in err and "planning" in err
