@@ -34,6 +34,8 @@ from .geometry.screw import (
 from .ik.collision import ObstacleAvoidance
 from .planning.backends import BACKENDS
 from .planning.batch import plan_many
+from .planning.cartesian.planner import plan_path
+from .planning.cartesian.result import FailureReason, PathFailure, PathResult
 from .planning.options import PlanOptions, Progress
 from .planning.path.problem import OptimizerOptions
 from .planning.planner import METHODS, plan, plan_sequence
@@ -49,6 +51,7 @@ __all__ = [
     "METHODS",
     "Box",
     "Capsule",
+    "FailureReason",
     "InvalidConfigurationError",
     "InvalidInputError",
     "InvalidObstacleError",
@@ -61,6 +64,8 @@ __all__ = [
     "MissingDependencyError",
     "ObstacleAvoidance",
     "OptimizerOptions",
+    "PathFailure",
+    "PathResult",
     "PlanOptions",
     "PlanResult",
     "Progress",
@@ -83,6 +88,7 @@ __all__ = [
     "get_schedule",
     "plan",
     "plan_many",
+    "plan_path",
     "plan_sequence",
     "robots",
     "sclerp",

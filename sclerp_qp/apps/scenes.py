@@ -2,6 +2,9 @@
 
 - ``baxter.xml``: the seed's Baxter arm alone (:func:`sclerp_qp.robots.baxter`), loadable with
   ``Robot.from_mjcf(scene_path("baxter.xml"), ee_site="ee")``.
+- ``panda_capsules.xml``: the Franka Panda of the TORM problems, Menagerie's kinematics with
+  jrl's collision capsules (:mod:`sclerp_qp.apps.panda_scene`), loadable with
+  ``Robot.from_mjcf(scene_path("panda_capsules.xml"), ee_site="hand")``.
 - ``baxter_door.xml``: the same arm in front of a door. The leaf turns on a vertical hinge joint
   ``door_hinge``; a knob on it turns on ``knob_hinge`` about the door normal; the site ``handle``
   on the knob is the seed's g_handle when both joints are at 0.
@@ -35,6 +38,7 @@ from numpy.typing import NDArray
 from ..errors import UnknownChoiceError
 from ..robot import bundled as robots
 from ..robot.mjcf import ENVIRONMENT_CONAFFINITY, ENVIRONMENT_CONTYPE, mjcf_comment, mjcf_numbers
+from .panda_scene import panda_capsules_mjcf
 
 HANDLE_POSITION = (0.0, robots.BAXTER.reach - 0.3, robots.BAXTER.wrist_height)
 """The seed's g_handle position ``(0, L - 0.3, l1 - l4 - l6)`` ≈ (0, 0.73717, 0.19135) m; its
@@ -199,8 +203,17 @@ def baxter_door_mjcf() -> str:
     return _serialise(root)
 
 
+def panda_mjcf() -> str:
+    """The text of ``scenes/panda_capsules.xml``, its capsules read from :func:`scenes_dir`."""
+    return panda_capsules_mjcf(scenes_dir())
+
+
 GENERATORS: Mapping[str, Callable[[], str]] = MappingProxyType(
-    {"baxter.xml": baxter_mjcf, "baxter_door.xml": baxter_door_mjcf}
+    {
+        "baxter.xml": baxter_mjcf,
+        "baxter_door.xml": baxter_door_mjcf,
+        "panda_capsules.xml": panda_mjcf,
+    }
 )
 """Scene file name -> function returning its MJCF text."""
 

@@ -14,9 +14,12 @@ order, with a gain ``0 < k <= 1`` that lets the gap close only gradually, is the
 mink's ``CollisionAvoidanceLimit`` for the displacement ``dq`` of one QP (no ``dt``). A pair that
 already overlaps (``d < 0``) gets ``n^T (J_a - J_b) dq <= 0`` instead: it may not sink deeper, and
 ``dq = 0`` keeps the QP feasible. Rows are built only for pairs closer than ``margin``; a
-bounding-sphere test skips the rest before the distance query. Self-collision rows are added for
-pairs of robot geoms on bodies that are neither the same nor parent and child, and that do not
-already touch at the home configuration (links meeting at a joint).
+bounding-sphere test skips the rest before the distance query. A static geom of the robot's own
+base (on the parent body of a robot geom's body, or on a body the model excludes from it) is not
+an obstacle to that geom. Self-collision rows are added for
+pairs of robot geoms on bodies that are neither the same nor parent and child, and that the model
+does not exclude (``<contact><exclude>``) or, in a model without exclusions, that do not already
+touch at the home configuration (links meeting at a joint).
 
 Frames: every obstacle is given in the world (base) frame in metres, like ``T_world_ee``.
 """
@@ -196,7 +199,8 @@ class ObstacleAvoidance:
         self.obstacle_names = tuple(dict.fromkeys(names))
         obstacle_ids = [self.model.geom(n).id for n in self.obstacle_names]
         self._obstacle_pairs = np.array(
-            [(a, b) for a in robot_ids for b in obstacle_ids], dtype=np.intp
+            [(a, b) for a in robot_ids for b in obstacle_ids if not self._joined(a, b)],
+            dtype=np.intp,
         ).reshape(-1, 2)
         self._self_pairs = (
             self._non_adjacent(robot_ids, robot) if self_collision else np.zeros((0, 2), np.intp)
@@ -208,19 +212,46 @@ class ObstacleAvoidance:
         self._jac_a = np.empty((3, self.model.nv))
         self._jac_b = np.empty((3, self.model.nv))
 
+    def _joined(self, robot_geom: int, scene_geom: int) -> bool:
+        """True if a scene geom belongs to the robot's own fixed base: its body (not the world)
+        is the parent of the robot geom's body, or the model excludes the two bodies' pair."""
+        m = self.model
+        a, b = int(m.geom_bodyid[robot_geom]), int(m.geom_bodyid[scene_geom])
+        if b == 0:
+            return False
+        return m.body_parentid[a] == b or _excluded(m, a, b)
+
     def _non_adjacent(self, robot_ids: list[int], robot: Robot) -> NDArray[np.intp]:
-        """Robot geom pairs on unrelated bodies that do not touch at the home configuration."""
+        """Robot geom pairs on unrelated bodies that may collide.
+
+        A model that lists body pairs to leave out (``<contact><exclude>``) says which pairs
+        those are: every other pair of unrelated bodies is watched. A model without such a list
+        gets every pair that does not touch at the home configuration."""
         m = self.model
         self._set(robot.q_home)
+        excluded = m.nexclude > 0
         pairs = []
         for i, a in enumerate(robot_ids):
             for b in robot_ids[i + 1 :]:
                 ba, bb = m.geom_bodyid[a], m.geom_bodyid[b]
                 if ba == bb or m.body_parentid[ba] == bb or m.body_parentid[bb] == ba:
                     continue
-                if mujoco.mj_geomDistance(m, self.data, a, b, _FAR, None) > self.clearance:
+                if excluded:
+                    if not _excluded(m, int(ba), int(bb)):
+                        pairs.append((a, b))
+                elif mujoco.mj_geomDistance(m, self.data, a, b, _FAR, None) > self.clearance:
                     pairs.append((a, b))
         return np.array(pairs, dtype=np.intp).reshape(-1, 2)
+
+    @property
+    def obstacle_pairs(self) -> NDArray[np.intp]:
+        """The robot-obstacle geom pairs watched, (m, 2) geom ids of :attr:`model`."""
+        return self._obstacle_pairs.copy()
+
+    @property
+    def self_pairs(self) -> NDArray[np.intp]:
+        """The robot-robot geom pairs watched (non-adjacent links), (m, 2) geom ids."""
+        return self._self_pairs.copy()
 
     @property
     def pairs(self) -> int:
@@ -299,6 +330,12 @@ class ObstacleAvoidance:
             return None
         closest = tuple(min(self.distances(q)) for q in np.asarray(rows, dtype=float))
         return PathClearance(np.array([c.distance for c in closest]), closest)
+
+
+def _excluded(model: mujoco.MjModel, body_a: int, body_b: int) -> bool:
+    """True if the model excludes the pair of bodies (``<contact><exclude>``)."""
+    lo, hi = min(body_a, body_b), max(body_a, body_b)
+    return bool(np.any(model.exclude_signature == (lo << 16) + hi))
 
 
 def _robot_bodies(model: mujoco.MjModel, joint_bodies: ArrayLike) -> NDArray[np.bool_]:

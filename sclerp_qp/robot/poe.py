@@ -108,6 +108,30 @@ class PoeChain:
             ``T`` (B, 4, 4), the end-effector poses, and ``J_s`` (B, 6, n), the spatial
             Jacobians (rows ``[v; ω]``, columns in the Robot's joint order).
         """
+        B, n = np.shape(Q)[0], self.n
+        R, t, axis, point = self.frames(Q)
+        J = np.empty((B, 6, n))
+        J[:, :3, self.order] = np.where(self._rev, cross(point, axis), axis).transpose(1, 2, 0)
+        J[:, 3:, self.order] = np.where(self._rev, axis, 0.0).transpose(1, 2, 0)
+        T = np.zeros((B, 4, 4))
+        T[:, :3, :3] = np.einsum("ikb,kj->bij", R[n], self.home[:3, :3])
+        T[:, :3, 3] = np.einsum("ijb,j->bi", R[n], self.home[:3, 3]) + t[n].T
+        T[:, 3, 3] = 1.0
+        return T, J
+
+    def frames(self, Q: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """The chain's prefix products and moved joint axes, batch-last, in chain order.
+
+        Args:
+            Q: (B, n) joint vectors in the Robot's joint order.
+
+        Returns:
+            ``(R, t, axis, point)``: ``P_k = e^[S_1]θ_1 ... e^[S_k]θ_k = [R_k | t_k]`` for
+            k = 0..n (``R`` (n+1, 3, 3, B), ``t`` (n+1, 3, B); ``P_0 = I``), and joint k's world
+            axis ``ω'_k`` and point ``p'_k`` (n, B, 3) as the joints before it carry them (the
+            chain's k-th joint is the Robot's ``order[k]``). A body that the chain's first k
+            joints move, and no other robot joint, is at ``P_k T_body(0)``.
+        """
         Q = np.asarray(Q, dtype=float)
         B, n = Q.shape[0], self.n
         # Batch-last layout (..., B) throughout, so that numpy's inner loops run over the batch,
@@ -129,15 +153,7 @@ class PoeChain:
         # axis and a point on it carried by the joints before i.
         axis = np.einsum("nijb,nj->nib", R[:n], self._axes)  # (n, 3, B)
         point = np.einsum("nijb,nj->nib", R[:n], self._points) + t[:n]
-        J = np.empty((B, 6, n))
-        point, axis = np.swapaxes(point, 1, 2), np.swapaxes(axis, 1, 2)  # (n, B, 3)
-        J[:, :3, self.order] = np.where(self._rev, cross(point, axis), axis).transpose(1, 2, 0)
-        J[:, 3:, self.order] = np.where(self._rev, axis, 0.0).transpose(1, 2, 0)
-        T = np.zeros((B, 4, 4))
-        T[:, :3, :3] = np.einsum("ikb,kj->bij", R[n], self.home[:3, :3])
-        T[:, :3, 3] = np.einsum("ijb,j->bi", R[n], self.home[:3, 3]) + t[n].T
-        T[:, 3, 3] = 1.0
-        return T, J
+        return R, t, np.swapaxes(axis, 1, 2), np.swapaxes(point, 1, 2)  # (n, B, 3)
 
     def fk(self, Q: NDArray) -> NDArray:
         """The end-effector poses (B, 4, 4) of ``Q`` (B, n)."""

@@ -27,6 +27,7 @@ import toppra.constraint
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InvalidInputError, InvalidPathError, TimingError
+from ..planning.cartesian.result import PathResult
 from ..planning.result import PlanResult
 from .path import BlendedPath, polyline_distance, simplify
 from .trajectory import Profile, Trajectory
@@ -56,7 +57,7 @@ TURN_BACK = 0.0
 
 def time_parameterize(
     robot,
-    path: PlanResult | Sequence[PlanResult] | ArrayLike,
+    path: PlanResult | PathResult | Sequence[PlanResult] | ArrayLike,
     velocity_scale: float = 1.0,
     acceleration_scale: float = 1.0,
     *,
@@ -69,7 +70,10 @@ def time_parameterize(
         robot: The :class:`~sclerp_qp.Robot` (its ``velocity_limits`` and
             ``acceleration_limits``).
         path: A :class:`PlanResult`, a list of them (a ``plan_sequence``: one trajectory through
-            all moves, each starting where the last ended), or an (N, n) array of rows.
+            all moves, each starting where the last ended), a
+            :class:`~sclerp_qp.PathResult` (one trajectory through all its rows: it moves
+            through the waypoints, at rest only where the rows turn back), or an (N, n) array of
+            rows.
         velocity_scale: Fraction of the velocity limits to use, in (0, 1].
         acceleration_scale: Fraction of the acceleration limits to use, in (0, 1].
         path_tolerance: Largest distance (rad or m, joint space) of the motion from the polyline
@@ -185,13 +189,14 @@ def bang_bang_time(
 
 
 def joint_rows(robot, path) -> NDArray[np.float64]:
-    """The (N, n) rows of a PlanResult, a list of them, or an array, checked.
+    """The (N, n) rows of a PlanResult or PathResult, a list of PlanResults, or an array,
+    checked.
 
     Raises:
         InvalidPathError: See :func:`time_parameterize`.
     """
     n = robot.n
-    if isinstance(path, PlanResult):
+    if isinstance(path, (PlanResult, PathResult)):
         rows = np.asarray(path.q, dtype=float)
     elif isinstance(path, Sequence) and path and all(isinstance(p, PlanResult) for p in path):
         parts = [np.asarray(p.q, dtype=float) for p in path]

@@ -6,6 +6,9 @@ targets one after another, then ``settle`` more steps at ``T_goal``; one :func:`
 and one ``integrate_inplace`` per target, with :class:`mink.ConfigurationLimit` as a hard
 constraint and no repair of any kind. A QP that has no solution ends the loop early.
 
+:func:`stock_mink_waypoints` is the same loop over the waypoints of a Cartesian path: one solve a
+waypoint, then up to ``settle`` more at the same waypoint while it is not within the tolerances.
+
 Every row also obeys the ``qp`` planner's per-row step bound: :class:`mink.VelocityLimit` with the
 robot's speeds ``v_i`` and ``dt = max_step / max(v)`` bounds joint i's displacement per step by
 ``max_step * v_i / max(v)``, exactly the planner's box. (ConfigurationLimit bounds the displacement
@@ -128,3 +131,102 @@ def stock_mink_path(
         rows.append(configuration.q[robot.qpos_adr].copy())
     seconds = time.perf_counter() - t0
     return StockPath(np.array(rows), seconds, solves, failed, configuration.q.copy())
+
+
+SETTLE_PER_WAYPOINT = 3
+"""Extra solves at a waypoint of :func:`stock_mink_waypoints` while it is not reached (the
+first waypoint gets :data:`SETTLE`)."""
+
+
+class StockWaypoints(NamedTuple):
+    """One run of the stock loop over the waypoints of a path.
+
+    Attributes:
+        q: (K, n) robot joint values after each step; ``q[0]`` is ``q_start``.
+        waypoint_index: (N,) the row that ends each waypoint's solves (its configuration), or
+            fewer entries when a QP had no solution.
+        seconds: Wall-clock time of the loop, setup included.
+        solves: The ``solve_ik`` calls made.
+        failed: True if a QP had no solution and the loop ended early.
+    """
+
+    q: NDArray[np.float64]
+    waypoint_index: NDArray[np.intp]
+    seconds: float
+    solves: int
+    failed: bool
+
+
+def stock_mink_waypoints(
+    robot: Robot,
+    q_start: ArrayLike,
+    poses: ArrayLike,
+    *,
+    solver: str = "daqp",
+    settle: int = SETTLE_PER_WAYPOINT,
+    approach: int = SETTLE,
+    max_step: float = MAX_STEP,
+    position_tolerance: float = 1e-4,
+    orientation_tolerance: float = 1e-3,
+    damping: float = DAMPING,
+) -> StockWaypoints:
+    """Track the waypoints ``poses`` (N, 4, 4) from ``q_start`` with the stock loop.
+
+    For each waypoint: one :func:`mink.solve_ik` toward it (FrameTask, ConfigurationLimit and
+    the per-row VelocityLimit as hard constraints, no obstacles), then up to ``settle`` more while
+    the waypoint is not within the tolerances (by MuJoCo's FK); the first waypoint gets up to
+    ``approach`` (from a ``q_start`` away from it). No repair, no collision rows.
+
+    Returns:
+        The rows, the row of each waypoint, and the time taken.
+    """
+    t0 = time.perf_counter()
+    q0 = robot.check_q(q_start, "q_start")
+    model = robot.model
+    speeds = np.asarray(robot.velocity_limits, dtype=float)
+    dt = max_step / float(speeds.max())
+    configuration = mink.Configuration(model)
+    qpos = model.qpos0.copy()
+    qpos[robot.qpos_adr] = q0
+    configuration.update(qpos)
+    task = mink.FrameTask(robot.ee_site, "site", position_cost=1.0, orientation_cost=1.0)
+    limits: list[mink.Limit] = [
+        mink.ConfigurationLimit(model),
+        mink.VelocityLimit(model, dict(zip(robot.names, speeds.tolist(), strict=True))),
+    ]
+    others = sorted(set(range(model.nv)) - {int(i) for i in robot.dof_adr})
+    constraints = [mink.DofFreezingTask(model, others)] if others else []
+    rows, index = [q0.copy()], []
+    solves, failed = 0, False
+    for i, T in enumerate(np.asarray(poses, dtype=float)):
+        task.set_target(mink.SE3.from_matrix(T))
+        extra = approach if i == 0 else settle
+        for k in range(extra + 1):
+            solves += 1
+            try:
+                v = mink.solve_ik(
+                    configuration,
+                    [task],
+                    dt,
+                    solver=solver,
+                    damping=damping,
+                    limits=limits,
+                    constraints=constraints,
+                )
+            except mink.NoSolutionFound:
+                failed = True
+                break
+            configuration.integrate_inplace(v, dt)
+            q = configuration.q[robot.qpos_adr].copy()
+            rows.append(q)
+            T_q = robot.fk(q)
+            dp = float(np.linalg.norm(T_q[:3, 3] - T[:3, 3]))
+            dR = T_q[:3, :3].T @ T[:3, :3]
+            angle = float(np.arccos(np.clip(0.5 * (np.trace(dR) - 1.0), -1.0, 1.0)))
+            if k < extra and dp <= position_tolerance and angle <= orientation_tolerance:
+                break
+        if failed:
+            break
+        index.append(len(rows) - 1)
+    seconds = time.perf_counter() - t0
+    return StockWaypoints(np.array(rows), np.array(index, dtype=np.intp), seconds, solves, failed)
