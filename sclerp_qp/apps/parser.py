@@ -167,6 +167,10 @@ BENCHES: dict[str, tuple[str, tuple[int, str] | None]] = {
         "toppra trajectories: duration against the bang-bang bound, time to solve",
         (20, "random local moves per arm"),
     ),
+    "cartesian": (
+        "whole Cartesian paths (TORM, own shapes): plan_path against a stock mink loop",
+        (3, "placements per shape and arm"),
+    ),
 }
 """Each ``bench`` subcommand: its help and, where it draws cases, their default number and help.
 ``sclerp-qp bench NAME`` runs ``sclerp_qp.apps.bench.NAME.run``."""

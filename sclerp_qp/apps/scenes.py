@@ -4,7 +4,7 @@
   ``Robot.from_mjcf(scene_path("baxter.xml"), ee_site="ee")``.
 - ``panda_capsules.xml``: the Franka Panda of the TORM problems, Menagerie's kinematics with
   jrl's collision capsules (:mod:`sclerp_qp.apps.panda_scene`), loadable with
-  ``Robot.from_mjcf(scene_path("panda_capsules.xml"), ee_site="hand")``.
+  ``Robot.from_mjcf(scene_path("panda_capsules.xml"), ee_site="ee")``.
 - ``baxter_door.xml``: the same arm in front of a door. The leaf turns on a vertical hinge joint
   ``door_hinge``; a knob on it turns on ``knob_hinge`` about the door normal; the site ``handle``
   on the knob is the seed's g_handle when both joints are at 0.
