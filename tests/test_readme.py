@@ -100,6 +100,16 @@ def _many(scope: dict) -> None:
         assert (res.q == sq.plan(robot, q, T).q).all()
 
 
+def _cartesian(scope: dict) -> None:
+    from sclerp_qp.planning.cartesian.validity import path_validity
+
+    res, robot, problem = scope["res"], scope["robot"], scope["problem"]
+    assert res.success and res.failure is None
+    assert res.position_errors.max() <= 1e-4 and res.mjac < np.radians(7.0)
+    assert path_validity(robot, res.waypoint_q, problem.poses, problem.obstacles).valid
+    assert scope["traj"].duration > 0.0
+
+
 CHECKS: dict[str, tuple[Callable[[dict], None], bool]] = {
     "The door task": (_door, True),
     "The Python API in ten lines": (_api, False),
@@ -108,6 +118,7 @@ CHECKS: dict[str, tuple[Callable[[dict], None], bool]] = {
     "ScLERP": (_sclerp, False),
     "Robots": (_robots, False),
     "Obstacles": (_obstacles, False),
+    "Whole Cartesian paths": (_cartesian, False),
     "Planning many paths": (_many, True),
 }
 """What each block must have done, and whether it is slow (seconds of planning or a pool)."""

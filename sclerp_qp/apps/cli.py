@@ -156,6 +156,79 @@ def _plan(args: argparse.Namespace) -> int:
     return _exit_status(results, moves)
 
 
+def _path(args: argparse.Namespace) -> int:
+    from ..planning.cartesian.planner import plan_path
+    from .output import format_table, prepare_out_dir
+    from .path_outputs import MOVE, as_move, waypoint_summary
+    from .pipeline import TimingOptions, describe_goals, write_outputs
+    from .pose_file import read_poses
+    from .timed import timeline
+
+    timing = TimingOptions(**timing_options(args))
+    planner = planner_options(args)
+    planner.pop("repair", None)  # plan_path has no screw to repair
+    if Path(args.robot).suffix.lower() in MODEL_FILES and not args.ee:
+        raise InvalidInputError(f"--ee SITE is required with the model file {args.robot!r}")
+    robot = load_robot(args.robot, args.ee)
+    q_start = None if args.start is None else parse_start(args.start, robot.n)
+    poses = read_poses(args.poses)
+    obstacles = [parse_obstacle(o, i) for i, o in enumerate(args.obstacle or [], start=1)]
+    if args.scene_obstacles:
+        obstacles.append("scene")
+    out = prepare_out_dir(args.out, args.force)
+    with stage(f"planning a path of {len(poses)} waypoints"):
+        result = plan_path(
+            robot,
+            poses,
+            q_start,
+            obstacles=tuple(obstacles),
+            clearance=args.clearance,
+            max_waypoint_step=args.max_waypoint_step,
+            **planner,
+        )
+    render = None
+    if args.render:
+        render = _plan_render(robot, result.q[0], [poses[-1]], obstacles, (MOVE,))
+    written = write_outputs(
+        out,
+        robot,
+        (MOVE,),
+        {"qp": (as_move(result),)},
+        timing,
+        title=Path(args.robot).stem,
+        obstacles=obstacles,
+        stage=stage,
+        render=render,
+        summary={
+            "robot": args.robot,
+            "joints": list(robot.names),
+            "q_start": None if q_start is None else q_start.tolist(),
+            "poses": str(args.poses),
+            "goals": describe_goals((MOVE,), [poses[-1]], 12),
+            "obstacles": [_describe_obstacle(o) for o in obstacles],
+            "clearance": args.clearance if obstacles else None,
+            "waypoints": waypoint_summary(result),
+        },
+    )
+    print(format_table(written.summaries))
+    _timing_notes(written.summaries)
+    if written.render_note:
+        _note(written.render_note)
+    print(f"wrote {len(written.files)} files to {out}")
+    if args.view:
+        from .render import GIF_FRAME_SECONDS, RenderUnavailable, robot_qpos, view
+
+        try:
+            t, q, *_ = timeline(written.timed["qp"], GIF_FRAME_SECONDS)
+            view(robot.model, robot_qpos(robot, [q]), seconds=float(t[-1]))
+        except RenderUnavailable as exc:
+            _note(f"--view: {exc}")
+    if not result.success:
+        _note(f"qp/{MOVE} failed ({result.status}): {result.message}")
+        return 1
+    return 0
+
+
 def _plan_render(robot, q_start, goals, obstacles, moves):
     """The renders of ``plan``: key frames and a GIF per method in the robot's own model."""
     from .pipeline import RenderStep
@@ -236,7 +309,7 @@ def _one_line(message: object) -> str:
     return "; ".join(line.strip() for line in str(message).splitlines() if line.strip())
 
 
-COMMANDS = {"door": _door, "plan": _plan, "bench": _bench, "scenes": _scenes}
+COMMANDS = {"door": _door, "plan": _plan, "path": _path, "bench": _bench, "scenes": _scenes}
 """The function that runs each subcommand of :func:`~sclerp_qp.apps.parser.build_parser`."""
 
 

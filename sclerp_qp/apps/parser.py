@@ -33,17 +33,18 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def _add_output_options(p: argparse.ArgumentParser, default: str) -> None:
+def _add_output_options(p: argparse.ArgumentParser, default: str, methods: bool = True) -> None:
     p.add_argument(
         "--out", default=default, metavar="DIR", help=f"output folder (default: {default})"
     )
-    p.add_argument(
-        "--method",
-        choices=("qp", "pinv", "both"),
-        default="both",
-        help="step solver: the QP with hard joint limits, the seed's pseudo-inverse, or both "
-        "(default: both)",
-    )
+    if methods:
+        p.add_argument(
+            "--method",
+            choices=("qp", "pinv", "both"),
+            default="both",
+            help="step solver: the QP with hard joint limits, the seed's pseudo-inverse, or both "
+            "(default: both)",
+        )
     p.add_argument(
         "--render",
         action="store_true",
@@ -279,6 +280,56 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_output_options(plan, f"{OUT}/plan")
     _add_planner_options(plan)
+
+    path = sub.add_parser(
+        "path",
+        help="plan one path through every waypoint of a Cartesian path (plan_path)",
+        description="Plan one joint path through the waypoints of --poses (a CSV of "
+        "x,y,z,qw,qx,qy,qz rows, metres and a scalar-first unit quaternion; an optional header "
+        "line and an optional index column first), over the arm's IK branches, every waypoint "
+        "within the tolerances and no joint changing more than --max-waypoint-step between two "
+        "waypoints. Same outputs as 'plan', the move named path; summary.json adds each "
+        "waypoint's row and errors under 'waypoints'. " + FOLDER_POLICY,
+    )
+    path.add_argument(
+        "--robot",
+        required=True,
+        metavar="NAME|FILE",
+        help="as for 'plan': a bundled arm, a screw description or a model file (needs --ee)",
+    )
+    path.add_argument("--ee", metavar="SITE", help="end-effector site (or body) of a model file")
+    path.add_argument("--poses", required=True, metavar="FILE.csv", help="the waypoints")
+    path.add_argument(
+        "--start",
+        metavar="Q1,Q2,...",
+        help="start joint values (rad or m): the path starts with a screw move from there to "
+        "the first waypoint; default: the planner chooses the first waypoint's configuration",
+    )
+    path.add_argument(
+        "--obstacle",
+        action="append",
+        metavar="KIND:NUMBERS",
+        help="a static obstacle, as for 'plan'; repeat for several",
+    )
+    path.add_argument(
+        "--scene-obstacles", action="store_true", help="also avoid the model file's static geoms"
+    )
+    path.add_argument(
+        "--clearance",
+        type=non_negative_number,
+        default=0.01,
+        metavar="M",
+        help="clearance (m, >= 0, default 0.01)",
+    )
+    path.add_argument(
+        "--max-waypoint-step",
+        type=positive_number,
+        metavar="RAD",
+        help="the largest change of a revolute joint between consecutive waypoints (rad; "
+        "default 7 degrees, CppFlow's mjac; prismatic joints 2 cm)",
+    )
+    _add_output_options(path, f"{OUT}/path", methods=False)
+    _add_planner_options(path)
 
     bench = sub.add_parser("bench", help="run a benchmark and write its table to DIR")
     bench_sub = bench.add_subparsers(dest="bench", metavar="WHAT", required=True)

@@ -125,7 +125,7 @@ def _both(robot, poses, obstacles, clearance, q_stock, name, witnessed=None):
     return ours, theirs, result
 
 
-def run(out_dir: str | Path = "results", cases: int = PLACEMENTS, quick: bool = False) -> str:
+def run(out_dir: str | Path = "out", cases: int = PLACEMENTS, quick: bool = False) -> str:
     """Run the benchmark, write ``bench_cartesian.md`` and ``.json``; return the TORM table."""
     placements = QUICK_PLACEMENTS if quick else cases
     if placements < 1:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import zlib
 from collections.abc import Callable, Mapping
+from itertools import pairwise
 from types import MappingProxyType
 
 import numpy as np
@@ -28,7 +29,7 @@ SIZE = 0.08
 def _resampled(points: NDArray) -> NDArray:
     """The polyline ``points`` (M, 3) resampled at about :data:`SPACING`, corners kept."""
     out = [points[0]]
-    for a, b in zip(points[:-1], points[1:], strict=True):
+    for a, b in pairwise(points):
         k = max(1, math.ceil(np.linalg.norm(b - a) / SPACING))
         out += [a + (b - a) * (i / k) for i in range(1, k + 1)]
     return np.array(out)
