@@ -14,6 +14,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from numpy.typing import NDArray
 
 from ..geometry.so3 import rotation_angle
@@ -74,7 +75,7 @@ def path_figure(
             (names of scene geoms are skipped).
     """
     fig = Figure(figsize=(7.0, 6.5), layout="constrained")
-    ax = fig.add_subplot(projection="3d")
+    ax = fig.add_subplot(projection="3d", proj_type="ortho")
     points = []
     for i, (move, plan) in enumerate(zip(moves, plans, strict=True)):
         colour = MOVE_COLOURS[i % len(MOVE_COLOURS)]
@@ -97,8 +98,22 @@ def path_figure(
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
-    ax.legend(loc="upper left", fontsize="small")
-    ax.set_title(title or "end-effector path; arm dashed at the start, solid at the end of a move")
+    handles, _ = ax.get_legend_handles_labels()
+    handles += [
+        Line2D([], [], color="0.35", ls="--", marker="o", ms=3, lw=1.2, label="arm, move start"),
+        Line2D([], [], color="0.35", ls="-", marker="o", ms=3, lw=1.2, label="arm, move end"),
+        Line2D(
+            [],
+            [],
+            color="0.35",
+            ls="",
+            marker="*",
+            ms=9,
+            label="goal, its x y z axes red green blue",
+        ),
+    ]
+    ax.legend(handles=handles, loc="upper left", fontsize="small")
+    ax.set_title(title or "end-effector path")
     return fig
 
 
@@ -221,13 +236,18 @@ def joints_figure(
 TIMED_PLOT_STEP = 0.002
 """Sampling step (s) of the curves in :func:`timed_figure`."""
 
+ACCELERATION_COLOUR = "#9fb6d3"
+"""The fill of the acceleration panels of :func:`timed_figure`."""
+
 
 def timed_figure(robot, timed: Sequence, moves: Sequence[str], title: str = "") -> Figure:
     """Each joint's position, velocity and acceleration against time, outside the limits shaded.
 
-    One row per joint, three columns (q, q̇, q̈); the shaded bands lie beyond the joint limits,
-    ``±velocity_limits`` and ``±acceleration_limits`` of the trajectory. Dotted vertical lines
-    separate the moves, which follow each other in time.
+    One row per joint, three columns (q, q̇, q̈; the acceleration drawn as an area about zero,
+    ticked at its limits);
+    the shaded bands lie beyond the joint limits, ``±velocity_limits`` and
+    ``±acceleration_limits`` of the trajectory. Dotted vertical lines separate the moves, which
+    follow each other in time.
 
     Args:
         robot: The robot.
@@ -258,7 +278,12 @@ def timed_figure(robot, timed: Sequence, moves: Sequence[str], title: str = "") 
             y_max = max(hi[j], values[:, j].max()) + 0.08 * span
             ax.axhspan(y_min, lo[j], color="tab:red", alpha=0.15, lw=0)
             ax.axhspan(hi[j], y_max, color="tab:red", alpha=0.15, lw=0)
-            ax.plot(t, values[:, j], color="k", lw=1.0)
+            if col < 2:
+                ax.plot(t, values[:, j], color="k", lw=1.0)
+            else:  # piecewise, with a jump at every gridpoint: an area reads calmer than a line
+                ax.fill_between(t, 0.0, values[:, j], color=ACCELERATION_COLOUR, lw=0)
+                ax.axhline(0.0, color="0.3", lw=0.5)
+                ax.set_yticks([lo[j], 0.0, hi[j]], [f"{lo[j]:.3g}", "0", f"{hi[j]:.3g}"])
             for s in starts[1:]:
                 ax.axvline(s, color="0.5", lw=0.8, ls=":")
             ax.set_ylim(y_min, y_max)
@@ -279,6 +304,11 @@ def comparison_figure(
 ) -> Figure:
     """Methods side by side: their end-effector paths, limit excursions and distance to the goal.
 
+    The first method's path is drawn wide and pale under the others, so it stays visible where
+    they coincide. The middle panel names, per method, the joint that leaves its limits farthest
+    (and where); in both step panels each method's move boundaries are dotted in its colour and
+    labelled with the move that starts there.
+
     Args:
         robot: The robot that was planned for.
         results: For each method (``"pinv"``, ``"qp"``), one :class:`PlanResult` per move.
@@ -286,7 +316,7 @@ def comparison_figure(
         title: The figure title.
     """
     fig = Figure(figsize=(15.0, 4.8), layout="constrained")
-    ax3 = fig.add_subplot(1, 3, 1, projection="3d")
+    ax3 = fig.add_subplot(1, 3, 1, projection="3d", proj_type="ortho")
     ax_lim = fig.add_subplot(1, 3, 2)
     ax_goal = fig.add_subplot(1, 3, 3)
     lower, upper = np.asarray(robot.lower), np.asarray(robot.upper)
@@ -294,17 +324,33 @@ def comparison_figure(
     for k, (method, plans) in enumerate(results.items()):
         colour = METHOD_COLOURS.get(method, MOVE_COLOURS[k % len(MOVE_COLOURS)])
         p = np.vstack([plan.poses[:, :3, 3] for plan in plans])
-        ax3.plot(*p.T, color=colour, lw=1.8, label=method)
+        under = k == 0 and len(results) > 1
+        ax3.plot(
+            *p.T, color=colour, lw=5.0 if under else 1.8, alpha=0.45 if under else 1.0, label=method
+        )
         points.append(p)
         q, starts = _stack(plans)
-        excursion = np.maximum(np.maximum(lower - q, q - upper), 0.0).max(axis=1)
-        ax_lim.plot(excursion, color=colour, lw=1.4, label=method)
+        outside = np.maximum(np.maximum(lower - q, q - upper), 0.0)
+        excursion = outside.max(axis=1)
+        ax_lim.plot(excursion, color=colour, lw=1.4, label=_worst_joint(robot, method, q, outside))
+        if excursion.max() > 0.0:
+            row = int(np.argmax(excursion))
+            j = int(np.argmax(outside[row]))
+            limit = lower[j] if q[row, j] < lower[j] else upper[j]
+            ax_lim.annotate(
+                f"{robot.names[j]} = {q[row, j]:.2f} (limit {limit:.2f})",
+                (row, excursion[row]),
+                xytext=(0, -12),
+                textcoords="offset points",
+                ha="right" if row > len(q) / 2 else "left",
+                fontsize="small",
+                color=colour,
+            )
         distance = np.concatenate([_distance_to_goal(pl) for pl in plans])
         ax_goal.semilogy(np.maximum(distance[:, 0], 1e-7), color=colour, lw=1.4, label=method)
         ax_goal.semilogy(np.maximum(distance[:, 1], 1e-7), color=colour, lw=1.0, ls="--")
-        for s in starts[1:]:
-            ax_lim.axvline(s, color="0.6", lw=0.6, ls=":")
-            ax_goal.axvline(s, color="0.6", lw=0.6, ls=":")
+        for ax in (ax_lim, ax_goal):
+            _move_boundaries(ax, starts, moves, colour, k)
     for plans in list(results.values())[:1]:
         for plan in plans:
             ax3.scatter(*plan.T_goal[:3, 3], color="k", marker="*", s=60)
@@ -317,15 +363,42 @@ def comparison_figure(
     ax3.legend(fontsize="small")
     ax_lim.set_xlabel("step")
     ax_lim.set_ylabel("largest excursion outside the limits (rad)")
-    ax_lim.set_title("joint limits")
-    ax_lim.legend(fontsize="small")
+    ax_lim.set_title("joint limits", pad=8 + 9 * len(results))
+    ax_lim.legend(fontsize="small", loc="center right")
     ax_goal.set_xlabel("step")
     ax_goal.set_ylabel("to the move's goal: position (m), rotation (rad) dashed")
-    ax_goal.set_title(f"progress ({', '.join(moves)})")
-    ax_goal.legend(fontsize="small")
+    ax_goal.set_title("progress to each move's goal", pad=8 + 9 * len(results))
+    ax_goal.legend(fontsize="small", loc="lower left")
     if title:
         fig.suptitle(title)
     return fig
+
+
+def _worst_joint(robot, method: str, q: NDArray, outside: NDArray) -> str:
+    """A legend entry: the method and the joint that leaves its limits farthest, if any."""
+    if not outside.any():
+        return f"{method}: every joint inside its limits"
+    j = int(np.argmax(outside.max(axis=0)))
+    first = int(np.flatnonzero(outside[:, j] > 0.0)[0])
+    return f"{method}: {robot.names[j]} outside from step {first}"
+
+
+def _move_boundaries(ax, starts: Sequence[int], moves: Sequence[str], colour: str, k: int) -> None:
+    """Dotted lines where each move after the first starts, and every move's name at its start
+    (above the panel; the k-th method's names one line higher)."""
+    for s in starts[1:]:
+        ax.axvline(s, color=colour, lw=0.8, ls=":", alpha=0.8)
+    for s, move in zip(starts, moves, strict=True):
+        ax.annotate(
+            move,
+            (s, 1.0),
+            xycoords=("data", "axes fraction"),
+            xytext=(1, 1 + 9 * k),
+            textcoords="offset points",
+            fontsize="x-small",
+            color=colour,
+            va="bottom",
+        )
 
 
 def _distance_to_goal(plan: PlanResult) -> NDArray[np.float64]:

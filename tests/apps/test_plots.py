@@ -67,7 +67,19 @@ def test_path_figure_has_equal_axes_and_decodes(arm, plans, tmp_path):
     spans = [np.ptp(lim) for lim in (ax.get_xlim(), ax.get_ylim(), ax.get_zlim())]
     np.testing.assert_allclose(spans, spans[0])
     assert ax.get_xlabel() == "x (m)" and ax.get_zlabel() == "z (m)"
-    assert [t.get_text().split()[0] for t in ax.get_legend().get_texts()] == list(MOVES)
+    assert ax._focal_length == np.inf  # orthographic: one scale an axis, not shrinking with depth
+    np.testing.assert_allclose(ax.get_box_aspect(), ax.get_box_aspect()[0])
+    legend = ax.get_legend()
+    texts = [t.get_text() for t in legend.get_texts()]
+    assert [t.split()[0] for t in texts[: len(MOVES)]] == list(MOVES)
+    styles = {t: h.get_linestyle() for t, h in zip(texts, legend.legend_handles, strict=True)}
+    assert styles["arm, move start"] == "--" and styles["arm, move end"] == "-"
+    # the arms drawn match the legend: per move one dashed chain at its first row, one solid
+    dashed = [line for line in ax.get_lines() if line.get_linestyle() == "--"]
+    assert len(dashed) == len(MOVES)
+    for line, plan in zip(dashed, plans, strict=True):
+        chain = np.column_stack(line.get_data_3d())
+        np.testing.assert_allclose(chain, plots.link_points(arm, plan.q[0]), atol=1e-12)
     decode(plots.save(fig, tmp_path / "path.png"))
 
 
@@ -95,9 +107,49 @@ def test_comparison_figure_shows_both_methods(arm, plans, tmp_path):
         for line in limits_ax.get_lines()
         if not line.get_label().startswith("_")
     }
-    assert list(excursion) == ["pinv", "qp"]
-    q = np.vstack([p.q for p in plans])
-    expected = np.maximum(np.maximum(arm.lower - q, q - arm.upper), 0.0).max(axis=1)
-    np.testing.assert_allclose(excursion["qp"], expected)
-    assert expected.max() > 0.3  # e1 goes to -0.4, limit -0.05
+    expected = {}
+    for method, moves in (("pinv", pinv), ("qp", plans)):
+        q = np.vstack([p.q for p in moves])
+        outside = np.maximum(np.maximum(arm.lower - q, q - arm.upper), 0.0)
+        first = int(np.flatnonzero(outside[:, 3] > 0.0)[0])  # e1 is the farthest out
+        expected[f"{method}: e1 outside from step {first}"] = outside.max(axis=1)
+    assert list(excursion) == list(expected)
+    for label, values in expected.items():
+        np.testing.assert_allclose(excursion[label], values)
+    assert outside.max() > 0.3  # qp's plan: e1 goes to -0.4, limit -0.05
+    row = int(np.argmax(outside.max(axis=1)))
+    peaks = {a.get_color(): a for a in limits_ax.texts if a.get_text().startswith("e1 = ")}
+    assert peaks["tab:blue"].get_text() == f"e1 = {q[row, 3]:.2f} (limit -0.05)"
+    assert peaks["tab:blue"].xy[0] == row and set(peaks) == {"tab:red", "tab:blue"}
+    # every move's start labelled in each step panel, once per method, in the method's colour
+    for ax in fig.axes[1:3]:
+        labels = [(a.get_text(), a.xy[0], a.get_color()) for a in ax.texts if a.get_text() in MOVES]
+        for colour, moves in (("tab:red", pinv), ("tab:blue", plans)):
+            starts = np.cumsum([0] + [m.rows for m in moves[:-1]]).tolist()
+            assert [(n, x) for n, x, c in labels if c == colour] == list(
+                zip(MOVES, starts, strict=True)
+            )
+        dotted = [line for line in ax.get_lines() if line.get_linestyle() == ":"]
+        assert len(dotted) == 2 * (len(MOVES) - 1)
+    # pinv's path is drawn first, wide and pale, so qp's on top leaves it visible
+    path_lines = fig.axes[0].get_lines()
+    assert [line.get_label() for line in path_lines[:2]] == ["pinv", "qp"]
+    assert path_lines[0].get_linewidth() > 2 * path_lines[1].get_linewidth()
+    assert path_lines[0].get_alpha() < 1.0
     decode(plots.save(fig, tmp_path / "comparison.png"))
+
+
+def test_timed_acceleration_panels_are_areas_ticked_at_the_limits(arm, plans, tmp_path):
+    from sclerp_qp.apps.timed import time_moves
+
+    timed = time_moves(arm, plans)
+    fig = plots.timed_figure(arm, timed, MOVES)
+    accel = fig.axes[2::3]
+    assert len(accel) == arm.n
+    for j, ax in enumerate(accel):
+        limit = timed[0].trajectory.acceleration_limits[j]
+        np.testing.assert_allclose(ax.get_yticks(), [-limit, 0.0, limit])
+        assert len(ax.collections) == 1 and not [
+            line for line in ax.get_lines() if len(line.get_xdata()) > 2
+        ]  # the area, no jagged line
+    decode(plots.save(fig, tmp_path / "joints_timed.png"))
