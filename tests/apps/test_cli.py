@@ -124,6 +124,7 @@ def test_door_writes_timed_trajectories(door_run):
     assert summary["timing"]["methods"]["qp"]["duration_s"] == pytest.approx(total)
 
 
+@pytest.mark.slow
 @pytest.mark.usefixtures("quick_figures")
 def test_door_table_lists_every_method_and_move(tmp_path, capsys):
     """The table on stdout: one line per method and move; progress on stderr."""
@@ -235,6 +236,7 @@ def test_plan_times_one_trajectory_through_its_goals(tmp_path, capsys):
     assert (out / "qp" / "joints_timed.png").is_file()
 
 
+@pytest.mark.slow
 @pytest.mark.usefixtures("quick_figures")
 def test_plan_with_a_model_file(tmp_path):
     out = tmp_path / "mjcf"
@@ -404,6 +406,7 @@ def test_help_states_the_folder_and_quaternion_policies(capsys):
     assert "normalised, any other is refused" in text and ".toml" in text
 
 
+@pytest.mark.slow
 @pytest.mark.usefixtures("quick_figures")
 def test_plan_with_an_obstacle_keeps_clear(tmp_path, capsys):
     from sclerp_qp.apps.obstacle_scene import BALL, Q_GOAL, Q_START

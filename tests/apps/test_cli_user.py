@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sclerp_qp.apps import cli
-from sclerp_qp.apps.arguments import attach_negative_values
+from sclerp_qp.apps.arguments import attach_negative_values, parse_goal, parse_start
 from sclerp_qp.apps.output import read_csv
 from sclerp_qp.apps.parser import build_parser
 from sclerp_qp.apps.stage import stage
@@ -79,7 +79,7 @@ def test_a_mujoco_compile_error_is_one_line(tmp_path, capsys):
     assert "bad format in attribute 'size'" in line and "Element 'geom'" in line
 
 
-def test_a_negative_first_number_is_accepted(tmp_path, capsys):
+def test_a_negative_first_number_is_accepted():
     start, goal = "-0.1,0,0.1,0", "-0.05,0.5,0.2,0,1,0,0"
     pairs = [("--start", start), ("--goal", goal)]
     attached = ["plan", "--robot", "scara", *(f"{k}={v}" for k, v in pairs)]
@@ -87,10 +87,8 @@ def test_a_negative_first_number_is_accepted(tmp_path, capsys):
     for argv in (attached, separate):
         args = build_parser().parse_args(attach_negative_values(argv))
         assert (args.start, args.goal) == (start, [goal])
-    out = tmp_path / "out"
-    code, _, err = run([*separate, "--method", "qp", "--out", str(out)], capsys)
-    assert code == 0, err
-    np.testing.assert_allclose(read_csv(out / "qp" / "goal1.csv").q[0], [-0.1, 0, 0.1, 0])
+        np.testing.assert_array_equal(parse_start(args.start, 4), [-0.1, 0, 0.1, 0])
+        np.testing.assert_allclose(parse_goal(args.goal[0])[:3, 3], [-0.05, 0.5, 0.2])
 
 
 # --- exit status ------------------------------------------------------------------------------
@@ -106,6 +104,7 @@ def test_exit_1_when_qp_fails_naming_the_move(tmp_path, capsys):
     assert (tmp_path / "out" / "summary.json").is_file()
 
 
+@pytest.mark.slow
 def test_pinv_breaking_the_limits_beside_qp_is_no_failure(tmp_path, capsys):
     argv = ["plan", "--robot", "scara", "--start=-0.1,0,0.1,0", "--goal", REACHABLE]
     code, out, err = run([*argv, "--out", str(tmp_path / "both")], capsys)

@@ -38,6 +38,7 @@ def test_compare_pinv_qp_shows_the_limit_violation(tmp_path):
     assert (tmp_path / "comparison.png").is_file()
 
 
+@pytest.mark.slow
 def test_custom_robot_reaches_its_goals(tmp_path):
     results = run_example("custom_robot", tmp_path)
     arm = runpy.run_path(str(EXAMPLES / "custom_robot.py"), run_name="example")["ARM"]

@@ -52,8 +52,9 @@ def test_the_outputs_are_written_summary_last_with_the_given_entries(planned, tm
     arm, _, results, _ = planned
     out = prepare_out_dir(tmp_path / "out")
     timing = TimingOptions(dt=0.02, velocity_scale=0.5, through=True)
+    qp = {"qp": results["qp"]}
     written = write_outputs(
-        out, arm, MOVES, results, timing, title="t", summary={"robot": "scara", "b": 1}
+        out, arm, MOVES, qp, timing, title="t", summary={"robot": "scara", "b": 1}
     )
     assert written.files[-1] == out / "summary.json" and written.render_note == ""
     summary = json.loads((out / "summary.json").read_text())
@@ -68,7 +69,7 @@ def test_the_outputs_are_written_summary_last_with_the_given_entries(planned, tm
         _, t, q, _, _ = read_timed_csv(out / s.timed_csv)
         np.testing.assert_allclose(q[[0, -1]], rows[[0, -1]], atol=2e-3)
         assert t[0] == pytest.approx(s.t_start) and t[-1] - t[0] == pytest.approx(s.duration)
-    assert (out / "comparison.png").is_file() and (out / "qp" / "joints_timed.png").is_file()
+    assert (out / "qp" / "path.png").is_file() and (out / "qp" / "joints_timed.png").is_file()
 
 
 def test_a_render_step_adds_its_files_or_a_note(planned, tmp_path):

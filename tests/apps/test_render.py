@@ -57,6 +57,7 @@ def test_frames_show_the_door_move(gl, scene, tmp_path):
     assert gif.n_frames == 3 and gif.size == (render.GIF_WIDTH, render.GIF_HEIGHT)
 
 
+@pytest.mark.slow
 def test_unavailable_context_is_reported_not_raised_raw(scene):
     """Without OpenGL the error is RenderUnavailable naming the fix (run in a subprocess)."""
     code = textwrap.dedent(

@@ -152,11 +152,8 @@ def test_osqp_prints_nothing(capfd):
 @pytest.mark.parametrize(
     ("G_shape", "h_shape"),
     [
-        ((1, 3), (1,)),
-        *(
-            pytest.param(*shapes, marks=pytest.mark.slow)  # a Python start-up each
-            for shapes in (((2, 7), (5,)), ((7,), (1,)), ((1, 7), (1, 1)))
-        ),
+        pytest.param(*shapes, marks=pytest.mark.slow)  # a Python start-up each
+        for shapes in (((1, 3), (1,)), ((2, 7), (5,)), ((7,), (1,)), ((1, 7), (1, 1)))
     ],
 )
 def test_rows_of_the_wrong_shape_are_refused_before_the_solver(G_shape, h_shape):

@@ -21,6 +21,7 @@ def _lost(context: object, job: int, exc: BaseException) -> str:
     return f"lost: {type(exc).__name__}"
 
 
+@pytest.mark.slow
 def test_a_second_batch_runs_on_the_workers_of_the_first() -> None:
     first = set(backends.map_jobs(_pid, None, list(range(6)), _lost, "process", 2))
     second = set(backends.map_jobs(_pid, None, list(range(6)), _lost, "process", 2))
@@ -28,6 +29,7 @@ def test_a_second_batch_runs_on_the_workers_of_the_first() -> None:
     assert second <= first  # no worker was started for the second batch
 
 
+@pytest.mark.slow
 def test_shutdown_pool_ends_the_workers() -> None:
     first = set(backends.map_jobs(_pid, None, [0, 1], _lost, "process", 1))
     backends.shutdown_pool()

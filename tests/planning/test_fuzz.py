@@ -61,6 +61,7 @@ def test_plan_ends_with_honest_rows_for_any_goal(q0, goal, shift, method):
         _plan(BAXTER, lo + (hi - lo) * np.array(q0), T, method, max_iterations=2000)
 
 
+@pytest.mark.slow
 @FUZZ
 @given(
     option=st.sampled_from(

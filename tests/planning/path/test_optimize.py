@@ -104,6 +104,7 @@ def _figures(robot, case, rows):
     )
 
 
+@pytest.mark.slow
 def test_the_position_pass_takes_the_slack_out_of_a_forced_orientation_detour(baxter):
     # Baxter's global case 70: the wrist must unwind (~3 rad off the screw's orientation, about
     # 0.3 m-eq either way); with the combined measure alone the rows stray 169 mm in position.
