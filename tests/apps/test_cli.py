@@ -19,7 +19,7 @@ from sclerp_qp.apps import cli
 from sclerp_qp.apps.arguments import parse_goal
 from sclerp_qp.apps.door import MOVES, run_door, seed_task
 from sclerp_qp.apps.output import POSE_COLUMNS, read_csv, read_timed_csv
-from sclerp_qp.apps.parser import build_parser
+from sclerp_qp.apps.parser import BENCHES, build_parser
 from sclerp_qp.robot.files import load_robot
 from sclerp_qp.timing.path import polyline_distance
 
@@ -443,9 +443,6 @@ def test_view_plays_the_timed_motion_at_its_real_speed(tmp_path, monkeypatch, ca
     summary = json.loads((out / "summary.json").read_text())
     assert seconds == pytest.approx(summary["timing"]["methods"]["qp"]["duration_s"])
     assert len(qpos) == pytest.approx(seconds / render.GIF_FRAME_SECONDS + 1, abs=1.0)
-
-
-BENCHES = ("screw", "plan", "obstacles", "timing", "step", "batch", "reach", "bound")
 
 
 def test_every_command_writes_into_the_ignored_out_folder_by_default():
