@@ -189,6 +189,7 @@ class _DiesInWorker(mink.Limit):
         return mink.Constraint()
 
 
+@pytest.mark.slow
 def test_a_worker_that_dies_in_a_plan_gives_an_error_result_on_one_line() -> None:
     (res,) = plan_many(ARM, [JOBS[9]], workers=1, limits=[_DiesInWorker(os.getpid())])
     assert res.status is sq.Status.ERROR and not res.success
