@@ -8,7 +8,7 @@ import pytest
 
 from sclerp_qp import robots
 from sclerp_qp.apps.bench import batch as bench_batch
-from sclerp_qp.apps.bench import plan as bench_plan
+from sclerp_qp.apps.bench import cases, runners
 from sclerp_qp.apps.cli import main
 from sclerp_qp.errors import InvalidInputError
 
@@ -35,7 +35,7 @@ def test_bench_plan_on_two_workers_writes_the_figures_of_one(tmp_path, monkeypat
     assert (parallel["backend"], parallel["workers"]) == ("process", 2)
     assert parallel["command"].endswith("--workers 2 --backend process")
     assert _figures(serial) == _figures(parallel)
-    assert len(serial["summary"]) == len(arms) * len(bench_plan.SETS) * len(bench_plan.COLUMNS)
+    assert len(serial["summary"]) == len(arms) * len(cases.SETS) * len(runners.COLUMNS)
     assert "backend process, 2 worker(s)" in (two / "benchmark.md").read_text()
 
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import sclerp_qp as sq
-from sclerp_qp.apps.bench.plan import make_cases
+from sclerp_qp.apps.bench.cases import make_cases
 
 Q_START = np.array([0.3, -0.5, 0.2, 1.2, 0.1, 0.4, 0.0])
 

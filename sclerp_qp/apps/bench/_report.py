@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import os
+import platform
+import subprocess
 from datetime import datetime, timezone
+from importlib import metadata
 from pathlib import Path
 
 from ..atomic import atomic_path
@@ -43,3 +47,43 @@ def write_report(out_dir: str | Path, stem: str, markdown: str, json_text: str |
         with atomic_path(path) as temp:
             temp.write_text(text, encoding="utf-8")
     return out / f"{stem}.md"
+
+
+def git_version() -> str:
+    """``git describe --always --dirty`` of the working tree, or ``"unknown"``."""
+    try:
+        out = subprocess.run(
+            ["git", "describe", "--always", "--dirty"],
+            cwd=Path(__file__).parent,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip()
+
+
+def machine() -> dict:
+    """The CPU, Python, platform and versions of the packages a run depends on."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    versions = {}
+    for package in ("numpy", "mujoco", "mink", "qpsolvers", "daqp", "osqp"):
+        try:
+            versions[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            versions[package] = "not installed"
+    return {
+        "cpu": f"{cpu} ({os.cpu_count()} cores)",
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "versions": versions,
+    }

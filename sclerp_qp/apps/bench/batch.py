@@ -40,8 +40,8 @@ from ...planning.batch import Outcome, plan_many
 from ...robot import bundled as robots
 from ...robot.robot import Robot
 from . import _table
-from ._report import write_report
-from .plan import SETS, _machine, make_cases
+from ._report import machine, write_report
+from .cases import SETS, make_cases
 
 ARM = "baxter"
 """The arm of the jobs."""
@@ -426,7 +426,7 @@ def _header(
     ray_start: float | None,
     load: tuple[float, float],
 ) -> list[str]:
-    m = _machine()
+    m = machine()
     ray = "Ray not installed" if ray_start is None else f"local Ray started in {ray_start:.1f} s"
     return [
         "# Batch planning benchmark",

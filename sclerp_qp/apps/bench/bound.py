@@ -35,7 +35,7 @@ forced point between two of them: in the test's case they fall 0.02 mm short, fa
 
 Cases: the first ``--cases`` SCARA ``global`` cases of ``bench plan`` (the same seeds). The
 planner (qp, daqp, defaults) and the stock mink loop run on each; every figure is recomputed by
-forward kinematics (:func:`~sclerp_qp.apps.bench.plan.score`). *at the bound*: the planner's
+forward kinematics (:func:`~sclerp_qp.apps.bench.scoring.score`). *at the bound*: the planner's
 deviation is at most ``B + 1 mm``, the best the grid can tell; *below the bound*: a deviation
 under ``B - s``, impossible if the bound and the measure are right (must be 0).
 """
@@ -59,10 +59,12 @@ from ...errors import InvalidInputError
 from ...geometry.screw import ScrewMotion
 from ...robot import bundled as robots
 from ...robot.robot import Robot
-from . import plan as bench_plan
 from ._progress import CaseBar
 from ._report import bench_command, report_heading, run_record, write_report
 from ._table import markdown_table
+from .cases import make_cases
+from .runners import RUNNERS
+from .scoring import score
 
 CELLS = 501
 """Grid points a side of the shoulder-elbow box (h = 0.01 rad for the SCARA's ±2.5 rad)."""
@@ -229,9 +231,9 @@ def run(out_dir: str | Path = "out", cases: int = 100, quick: bool = False) -> s
     bar = CaseBar("bench bound", count)
     t0 = time.perf_counter()
     rows = []
-    for case in bench_plan.make_cases(robot, "scara", "global", count):
+    for case in make_cases(robot, "scara", "global", count):
         ours, mink = (
-            bench_plan.score(robot, case, bench_plan.RUNNERS[c](robot, case.q_start, case.T_goal))
+            score(robot, case, RUNNERS[c](robot, case.q_start, case.T_goal))
             for c in ("qp (daqp)", "mink loop")
         )
         b = planar_bound(robot, case.q_start, case.T_goal)

@@ -1,7 +1,7 @@
 """``sclerp-qp bench obstacles``: random local moves with a ball in the way, against no ball.
 
 Cases are the ``local`` cases of ``sclerp-qp bench plan``
-(:func:`sclerp_qp.apps.bench.plan.make_cases`:
+(:func:`sclerp_qp.apps.bench.cases.make_cases`:
 ``q_start`` inside the limits, goal ``FK(clip(q_start + U(-0.5, 0.5)))``), kept where ``qp``
 without obstacles succeeds. Each gets a ball placed on the unobstructed path, in one of two sets:
 
@@ -46,7 +46,9 @@ from ...robot.robot import Robot
 from . import _table
 from ._progress import CaseBar
 from ._report import write_report
-from .plan import Case, Run, make_cases, score
+from .cases import Case, make_cases
+from .runners import Run
+from .scoring import score
 
 SETS = ("midpoint", "link")
 """Where the ball sits: on the hand's screw path, or on the middle link's unobstructed path."""

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import sclerp_qp as sq
-from sclerp_qp.apps.bench.plan import make_cases
+from sclerp_qp.apps.bench.cases import make_cases
 from sclerp_qp.geometry.screw import ScrewMotion
 from sclerp_qp.planning.diagnostics import screw_branch_exit
 from sclerp_qp.planning.evaluate import combined_deviations

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from sclerp_qp import robots
-from sclerp_qp.apps.bench.plan import make_cases
+from sclerp_qp.apps.bench.cases import make_cases
 from sclerp_qp.geometry.screw import ScrewMotion
 from sclerp_qp.geometry.so3 import rotation_angle
 from sclerp_qp.planning.diagnostics import reach

@@ -9,7 +9,7 @@ import pytest
 from numpy.typing import NDArray
 
 import sclerp_qp as sq
-from sclerp_qp.apps.bench.plan import Case, make_cases
+from sclerp_qp.apps.bench.cases import Case, make_cases
 from sclerp_qp.geometry.se3 import pose_error
 from sclerp_qp.ik.multistart import goal_configurations
 from sclerp_qp.planning import path as po

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import sclerp_qp as sq
-from sclerp_qp.apps.bench.plan import make_cases
+from sclerp_qp.apps.bench.cases import make_cases
 from sclerp_qp.geometry.se3 import pose_error
 from sclerp_qp.planning import path as po
 from sclerp_qp.planning.joint_line import joint_line

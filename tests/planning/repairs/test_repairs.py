@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import sclerp_qp as sq
-from sclerp_qp.apps.bench.plan import make_cases
+from sclerp_qp.apps.bench.cases import make_cases
 from sclerp_qp.planning.repairs import REPAIRS
 
 # Issue 10: a Baxter goal that is the FK of a configuration inside the limits (three joints on
