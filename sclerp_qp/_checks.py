@@ -6,6 +6,7 @@ whose message names the argument and the problem.
 
 from __future__ import annotations
 
+import math
 import numbers
 
 import numpy as np
@@ -21,35 +22,73 @@ def _is_real(x: object) -> bool:
     return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
 
 
+def _finite(x: object) -> float | None:
+    """``x`` as a finite float, or None for anything else (an int too large for a float too)."""
+    if not _is_real(x):
+        return None
+    try:
+        value = float(x)  # type: ignore[arg-type]
+    except OverflowError:
+        return None
+    return value if math.isfinite(value) else None
+
+
+def shown(x: object) -> str:
+    """``x`` for a message: NumPy scalars as the Python number they hold, long texts cut."""
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, int) and not isinstance(x, bool) and abs(x) >= 10**15:
+        return f"an integer of {len(str(abs(x)))} digits"
+    text = repr(x)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def check_real(x: object, name: str) -> float:
-    """``x`` as a finite float; bools, strings and complex numbers are refused.
+    """``x`` as a finite float; bools, strings, complex numbers and integers too large for a
+    float are refused.
 
     Raises:
         InvalidInputError: Naming ``name`` and what it got.
     """
-    if not _is_real(x) or not np.isfinite(float(x)):  # type: ignore[arg-type]
-        raise InvalidInputError(f"{name} must be a finite real number, got {x!r}")
-    return float(x)  # type: ignore[arg-type]
+    value = _finite(x)
+    if value is None:
+        raise InvalidInputError(f"{name} must be a finite real number, got {shown(x)}")
+    return value
 
 
 def check_positive(x: object, name: str, unit: str = "") -> float:
     """``x`` as a finite float > 0 (see :func:`check_real`)."""
-    if not (_is_real(x) and np.isfinite(float(x)) and float(x) > 0.0):  # type: ignore[arg-type]
-        raise InvalidInputError(f"{name} must be a positive number{unit}, got {x!r}")
-    return float(x)  # type: ignore[arg-type]
+    value = _finite(x)
+    if value is None or value <= 0.0:
+        raise InvalidInputError(f"{name} must be a positive number{unit}, got {shown(x)}")
+    return value
 
 
-def check_int(x: object, name: str, minimum: int = 0) -> int:
-    """``x`` as an int >= ``minimum``; floats (even 2.0) and bools are refused."""
-    if not isinstance(x, (int, np.integer)) or isinstance(x, (bool, np.bool_)) or x < minimum:
-        raise InvalidInputError(f"{name} must be an integer >= {minimum}, got {x!r}")
-    return int(x)
+def check_fraction(x: object, name: str, what: str = "") -> float:
+    """``x`` as a finite float in (0, 1] (see :func:`check_real`), e.g. a share of a limit;
+    ``what`` says of what, in the message."""
+    value = _finite(x)
+    if value is None or not 0.0 < value <= 1.0:
+        raise InvalidInputError(f"{name} must be in (0, 1]{what}, got {shown(x)}")
+    return value
+
+
+def check_int(x: object, name: str, minimum: int = 0, maximum: int | None = None) -> int:
+    """``x`` as an int in ``[minimum, maximum]``; floats (even 2.0) and bools are refused.
+
+    A ``maximum`` bounds the work or memory an argument asks for; the message names it.
+    """
+    whole = isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_))
+    if not whole or x < minimum or (maximum is not None and x > maximum):  # type: ignore[operator]
+        valid = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
+        raise InvalidInputError(f"{name} must be an integer {valid}, got {shown(x)}")
+    return int(x)  # type: ignore[arg-type]
 
 
 def check_bool(x: object, name: str) -> bool:
     """``x`` if it is a bool (``"no"`` or 0 are refused rather than read as truthy)."""
     if not isinstance(x, (bool, np.bool_)):
-        raise InvalidInputError(f"{name} must be True or False, got {x!r}")
+        raise InvalidInputError(f"{name} must be True or False, got {shown(x)}")
     return bool(x)
 
 
@@ -76,6 +115,10 @@ def as_array(x: ArrayLike, name: str, shape: tuple[int | None, ...] | None = Non
         if raw.dtype.kind not in "iufO":
             raise TypeError(f"dtype {raw.dtype}")
         a = np.array(raw, dtype=float)
+    except OverflowError:
+        raise InvalidInputError(
+            f"{name} holds an integer too large for a float (beyond ±1.8e308)"
+        ) from None
     except (TypeError, ValueError) as exc:
         raise InvalidInputError(
             f"{name} must be numeric (real numbers), got {type(x).__name__} ({exc})"

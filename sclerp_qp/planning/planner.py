@@ -29,7 +29,7 @@ from ..errors import InvalidConfigurationError, InvalidInputError, UnknownChoice
 from ..geometry.screw import ScrewMotion
 from ..ik.collision import ObstacleAvoidance, blocked_message
 from ..ik.multistart import GoalSearch, find_goal_configurations, pose_ik
-from ..robot.kinematic import Kinematic
+from ..robot.kinematic import Kinematic, check_kinematic
 from ..robot.obstacles import check_obstacles
 from .context import PLAN_BUDGET, BudgetExhausted, Outcome, PlanContext
 from .diagnostics import Diagnosis, diagnose
@@ -150,16 +150,8 @@ def _options(method: str, options: dict) -> PlanOptions:
     return replace(PlanOptions(), **options).validated()
 
 
-_KINEMATIC = ("n", "names", "lower", "upper", "velocity_limits", "kinematics", "check_q")
-
-
 def _check_start(robot: Kinematic, q_start: ArrayLike) -> NDArray:
-    missing = [a for a in _KINEMATIC if not hasattr(robot, a)]
-    if missing:
-        raise InvalidInputError(
-            f"robot must be a sclerp_qp.Robot (or have {', '.join(_KINEMATIC)}), "
-            f"got {type(robot).__name__}"
-        )
+    check_kinematic(robot)
     q = robot.check_q(q_start, "q_start")
     below, above = robot.lower - q, q - robot.upper
     for j in range(robot.n):

@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._checks import as_array, as_transform, check_positive
+from .._checks import as_array, as_transform, check_positive, shown
 from ..errors import InvalidInputError, InvalidObstacleError
 from .mjcf import ENVIRONMENT_CONAFFINITY, ENVIRONMENT_CONTYPE, mjcf_numbers
 
@@ -45,7 +45,7 @@ def _positive(x: object, name: str) -> float:
         value = check_positive(x, name)
     except InvalidInputError:
         raise InvalidObstacleError(
-            f"{name} must be a positive finite number (m), got {x!r}"
+            f"{name} must be a positive finite number (m), got {shown(x)}"
         ) from None
     if value > MAX_EXTENT:
         raise InvalidObstacleError(f"{name} must be at most {MAX_EXTENT:g} m, got {value!r}")

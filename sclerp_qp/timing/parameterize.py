@@ -6,7 +6,10 @@ corners blended (:class:`~sclerp_qp.timing.path.BlendedPath`), split where it tu
 motion stops there). toppra's reachability analysis (Pham & Pham, 2018) gives the fastest path
 speed ``ṡ`` at each gridpoint under ``|q' ṡ| ≤ v`` and ``|q' s̈ + q'' ṡ²| ≤ a`` per joint, with a
 constant path acceleration between gridpoints (``ParametrizeConstAccel``'s scheme, evaluated here
-exactly on the pieces). The result is then *checked*: velocity and acceleration are evaluated on
+exactly on the pieces). A part shorter than :data:`MIN_TOPPRA_LENGTH`, where toppra's grid is
+ill-conditioned, is a straight line (no corner survives the simplification there) and is timed
+exactly: the bang-bang motion along it, in the same constant-acceleration form. The result is then
+*checked*: velocity and acceleration are evaluated on
 every interval, and where a joint exceeds its limit (toppra constrains gridpoints, not what lies
 between them) its limit is tightened by the overshoot and the path solved again; after
 :data:`MAX_RESOLVES` tries the motion is slowed uniformly (time × k: velocity / k, acceleration
@@ -26,9 +29,11 @@ import toppra.algorithm
 import toppra.constraint
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import InvalidInputError, InvalidPathError, TimingError
+from .._checks import check_fraction, check_int, check_positive
+from ..errors import InvalidPathError, TimingError
 from ..planning.cartesian.result import PathResult
 from ..planning.result import PlanResult
+from ..robot.kinematic import check_kinematic
 from .path import BlendedPath, polyline_distance, simplify
 from .trajectory import Profile, Trajectory
 
@@ -44,6 +49,21 @@ INTERVALS = 200
 stop-to-stop parts by length, at least :data:`MIN_INTERVALS` each."""
 
 MIN_INTERVALS = 16
+
+MAX_INTERVALS = 20_000
+"""The most toppra grid intervals a call may ask for: toppra's time grows with them (about 3 s
+for 20 000 on a Baxter path here), and past a few hundred the duration changes by under 0.1%."""
+
+MIN_TOPPRA_LENGTH = 1e-6
+"""A stop-to-stop part shorter than this (rad or m, joint space) is timed exactly as a straight
+line instead of by toppra, whose grid fails below about 1e-9."""
+
+MAX_ROW = 1e6
+"""The largest joint value (rad or m) a timed row may hold: no arm's limits reach it (a robot's
+lie within ±1e4), and beyond it the path's length overflows toppra's arithmetic."""
+
+TIMED_ROBOT = ("n", "names", "lower", "upper", "velocity_limits", "acceleration_limits")
+"""What :func:`time_parameterize` needs of a robot."""
 
 MAX_RESOLVES = 3
 """How often the limits are tightened and toppra run again before the motion is slowed."""
@@ -79,24 +99,27 @@ def time_parameterize(
         path_tolerance: Largest distance (rad or m, joint space) of the motion from the polyline
             of the rows.
         intervals: toppra grid intervals along the whole path (besides the piece boundaries),
-            shared among its stop-to-stop parts by length.
+            shared among its stop-to-stop parts by length; 2 to :data:`MAX_INTERVALS`.
 
     Returns:
         The :class:`Trajectory`; its ``warning`` says when rows lie outside the joint limits.
 
     Raises:
-        InvalidInputError: A scale outside (0, 1], a bad tolerance or grid size.
-        InvalidPathError: An empty path, rows of the wrong width, NaN or inf, moves that do not
-            join up.
+        InvalidInputError: A robot without joint limits, a scale outside (0, 1], a tolerance
+            that is not a positive number, ``intervals`` not an integer in [2,
+            :data:`MAX_INTERVALS`] (all checked before any work).
+        InvalidPathError: An empty path, rows of the wrong width, NaN or inf or beyond
+            :data:`MAX_ROW`, moves that do not join up.
         TimingError: toppra fails on the path (a numerical failure).
     """
     t_start = time.perf_counter()
-    vs = _scale(velocity_scale, "velocity_scale")
-    acs = _scale(acceleration_scale, "acceleration_scale")
-    if not (math.isfinite(path_tolerance) and path_tolerance > 0.0):
-        raise InvalidInputError(f"path_tolerance must be positive, got {path_tolerance!r}")
-    if int(intervals) < 2:
-        raise InvalidInputError(f"intervals must be at least 2, got {intervals!r}")
+    check_kinematic(robot, TIMED_ROBOT, "time a path")
+    vs = check_fraction(velocity_scale, "velocity_scale", " (a fraction of the velocity limits)")
+    acs = check_fraction(
+        acceleration_scale, "acceleration_scale", " (a fraction of the acceleration limits)"
+    )
+    path_tolerance = check_positive(path_tolerance, "path_tolerance", " (rad or m)")
+    intervals = check_int(intervals, "intervals", minimum=2, maximum=MAX_INTERVALS)
     rows = joint_rows(robot, path)
     vlim = np.asarray(robot.velocity_limits, dtype=float) * vs
     alim = np.asarray(robot.acceleration_limits, dtype=float) * acs
@@ -105,7 +128,7 @@ def time_parameterize(
 
     # Distinct consecutive rows; every row keeps the index of its distinct row.
     step = np.linalg.norm(np.diff(rows, axis=0), axis=1)
-    fresh = np.concatenate([[True], step > 1e-12])
+    fresh = np.concatenate([[True], step > 0.0])
     distinct = rows[fresh]
     of_row = np.cumsum(fresh) - 1
     names = tuple(robot.names)
@@ -132,8 +155,11 @@ def time_parameterize(
     total = float(np.linalg.norm(np.diff(W, axis=0), axis=1).sum())
     for lo, hi in pairwise(ends):
         part = BlendedPath(W[lo : hi + 1], (1.0 - SIMPLIFY_SHARE) * path_tolerance)
-        share = max(MIN_INTERVALS, round(int(intervals) * part.length / total))
-        grid, sd, k, tries = _solve(part, vlim, alim, share)
+        share = max(MIN_INTERVALS, round(intervals * part.length / total))
+        if part.length < MIN_TOPPRA_LENGTH:
+            grid, sd, k, tries = (*_line_bang_bang(part, vlim, alim), 1.0, 0)
+        else:
+            grid, sd, k, tries = _solve(part, vlim, alim, share)
         resolves += tries
         profile = _profile(part, grid, sd).scaled(k)
         mine = (segment >= lo) & (segment < hi)
@@ -232,23 +258,18 @@ def joint_rows(robot, path) -> NDArray[np.float64]:
         raise InvalidPathError(
             f"row {r} of the path has a non-finite {robot.names[j]}: {rows[r, j]}"
         )
+    far = np.abs(rows) > MAX_ROW
+    if far.any():
+        r, j = np.argwhere(far)[0]
+        raise InvalidPathError(
+            f"row {r} of the path has {robot.names[j]} = {rows[r, j]:.4g}, beyond ±{MAX_ROW:g} "
+            "(rad or m): no joint value of an arm"
+        )
     return rows
 
 
 def _same(parts: list[NDArray], n: int) -> bool:
     return all(p.ndim == 2 and p.shape[1] == n and len(p) for p in parts)
-
-
-def _scale(value: float, name: str) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        x = math.nan
-    if not (math.isfinite(x) and 0.0 < x <= 1.0):
-        raise InvalidInputError(
-            f"{name} must be in (0, 1] (a fraction of the limits), got {value!r}"
-        )
-    return x
 
 
 def limit_warning(robot, rows: NDArray) -> str:
@@ -282,10 +303,17 @@ def _toppra(path: BlendedPath, grid: NDArray, vlim: NDArray, alim: NDArray) -> N
         parametrizer="ParametrizeConstAccel",
     )  # fmt: skip
     _, sd, _ = algo.compute_parameterization(0.0, 0.0)
-    if sd is None or not np.all(np.isfinite(sd)) or np.any(sd[1:-1] <= 0.0):
+    where = f"a {path.length:.4g}-long path part ({len(grid) - 1} grid intervals)"
+    if sd is None:
         raise TimingError(
-            f"toppra found no parameterisation of a {path.length:.4g}-long path part "
-            f"(return code {algo.problem_data.return_code})"
+            f"toppra found no parameterisation of {where}: {algo.problem_data.return_code}"
+        )
+    stalled = np.flatnonzero(~np.isfinite(sd[1:-1]) | (sd[1:-1] <= 0.0))
+    if stalled.size:
+        i = int(stalled[0]) + 1
+        raise TimingError(
+            f"toppra's parameterisation of {where} stops inside it: the path speed is "
+            f"{sd[i]:.3g} at gridpoint {i} (s = {grid[i]:.4g})"
         )
     sd = sd.copy()
     sd[0] = sd[-1] = 0.0
@@ -305,6 +333,27 @@ def _solve(path: BlendedPath, vlim: NDArray, alim: NDArray, intervals: int):
         v = v * np.minimum(1.0, 1.0 / rv)
         a = a * np.minimum(1.0, 1.0 / ra)
     return grid, sd, max(1.0, rv.max(), math.sqrt(ra.max())) * (1.0 + 1e-9), tries
+
+
+def _line_bang_bang(
+    path: BlendedPath, vlim: NDArray, alim: NDArray
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The time-optimal rest-to-rest motion along a straight part, as ``(grid, sd)``.
+
+    Along the unit direction ``u`` the path speed is bounded by ``V = min_j v_j / |u_j|`` and
+    the path acceleration by ``A = min_j a_j / |u_j|``: full acceleration, a cruise at ``V`` if
+    the length ``L >= V² / A``, full braking. Between the gridpoints the path acceleration is
+    constant, as in toppra's solution.
+    """
+    u = np.abs(path.coeffs[0, 1])
+    moving = u > 0.0
+    V = float(np.min(vlim[moving] / u[moving]))
+    A = float(np.min(alim[moving] / u[moving]))
+    L = path.length
+    ramp = V * V / (2.0 * A)
+    if 2.0 * ramp >= L:
+        return np.array([0.0, L / 2.0, L]), np.array([0.0, math.sqrt(A * L), 0.0])
+    return np.array([0.0, ramp, L - ramp, L]), np.array([0.0, V, V, 0.0])
 
 
 def _profile(path: BlendedPath, grid: NDArray, sd: NDArray) -> Profile:

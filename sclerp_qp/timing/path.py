@@ -97,7 +97,7 @@ class BlendedPath(toppra.interpolator.AbstractGeometricPath):
         starts, coeffs = [], []
         for i in range(len(W) - 1):
             line = lengths[i] - half[i] - half[i + 1]
-            if line > _TINY:
+            if line > _TINY or half[i] == half[i + 1] == 0.0:  # a lone segment of any length
                 starts.append(self.vertex_s[i] + half[i])
                 coeffs.append((W[i] + half[i] * u[i], u[i], np.zeros_like(u[i])))
             if half[i + 1] > 0.0:

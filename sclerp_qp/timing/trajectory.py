@@ -8,7 +8,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from .._checks import as_array, check_positive
 from ..errors import InvalidInputError
+
+MAX_SAMPLES = 1_000_000
+"""The most samples :meth:`Trajectory.sample` returns (about 180 MB for 7 joints): a smaller
+``dt`` for the trajectory's duration is refused before any sample is made."""
 
 
 @dataclass(frozen=True)
@@ -126,10 +131,14 @@ class Trajectory:
         return self.duration / self.lower_bound if self.lower_bound > 0.0 else math.nan
 
     def at(self, t) -> tuple[NDArray, NDArray, NDArray]:
-        """``(q, qd, qdd)`` at the times ``t`` (s, clipped to ``[0, duration]``), each (m, n)."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        if not np.all(np.isfinite(t)):
-            raise InvalidInputError("times must be finite")
+        """``(q, qd, qdd)`` at the times ``t`` (s, clipped to ``[0, duration]``), each (m, n).
+
+        Raises:
+            InvalidInputError: If ``t`` is not finite real numbers (a number or a 1-D array).
+        """
+        t = np.atleast_1d(as_array(t, "t (s)"))
+        if t.ndim != 1:
+            raise InvalidInputError(f"t must be a number or a 1-D array of times, got {t.shape}")
         if self.profile is None or not len(self.profile.t0):
             rows = np.repeat(self.q[:1], len(t), axis=0)
             return rows, np.zeros_like(rows), np.zeros_like(rows)
@@ -142,15 +151,16 @@ class Trajectory:
         when dt does not divide the duration).
 
         Raises:
-            InvalidInputError: If ``dt`` is not a positive finite number.
+            InvalidInputError: If ``dt`` is not a positive finite number, or would give more than
+                :data:`MAX_SAMPLES` samples (the message names the smallest ``dt`` allowed).
         """
-        try:
-            step = float(dt)
-        except (TypeError, ValueError):
-            step = math.nan
-        if not (math.isfinite(step) and step > 0.0):
-            raise InvalidInputError(f"dt must be a positive number of seconds, got {dt!r}")
-        dt = step
+        dt = check_positive(dt, "dt", " of seconds")
+        if self.duration / dt + 2.0 > MAX_SAMPLES:
+            raise InvalidInputError(
+                f"dt = {dt:.3g} s would sample the {self.duration:.4g} s trajectory "
+                f"{self.duration / dt:.3g} times; at most {MAX_SAMPLES} samples: dt >= "
+                f"{self.duration / (MAX_SAMPLES - 2):.3g} s"
+            )
         count = math.floor(self.duration / dt + 1e-9)
         t = np.arange(count + 1) * dt
         if self.duration - t[-1] > 1e-9 * max(dt, self.duration):

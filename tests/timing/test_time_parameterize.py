@@ -7,6 +7,8 @@ from itertools import pairwise
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import sclerp_qp as sq
 from sclerp_qp.timing.path import polyline_distance
@@ -306,3 +308,132 @@ def test_a_toppra_failure_is_a_timing_error(monkeypatch):
     rows = np.linspace(np.zeros(4), [0.5, 0.5, 0.1, 0.5], 5)
     with pytest.raises(sq.TimingError, match="toppra found no parameterisation"):
         sq.time_parameterize(sq.robots.scara(), rows)
+
+
+HUGE = 10**400
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"path_tolerance": "x"}, "path_tolerance must be a positive number"),
+        ({"path_tolerance": None}, "path_tolerance must be a positive number"),
+        ({"path_tolerance": HUGE}, "path_tolerance must be a positive number"),
+        ({"intervals": "x"}, r"intervals must be an integer in \[2, 20000\]"),
+        ({"intervals": float("nan")}, r"intervals must be an integer in \[2, 20000\]"),
+        ({"intervals": None}, r"intervals must be an integer in \[2, 20000\]"),
+        ({"intervals": 2.5}, r"intervals must be an integer in \[2, 20000\], got 2\.5"),
+        ({"intervals": 10**7}, r"intervals must be an integer in \[2, 20000\]"),
+        ({"velocity_scale": "0.5"}, r"velocity_scale must be in \(0, 1\]"),
+        ({"velocity_scale": True}, r"velocity_scale must be in \(0, 1\]"),
+        ({"velocity_scale": HUGE}, r"velocity_scale must be in \(0, 1\]"),
+        ({"acceleration_scale": HUGE}, r"acceleration_scale must be in \(0, 1\]"),
+    ],
+)
+def test_bad_arguments_are_refused_by_name(kwargs, message):
+    rows = np.linspace(np.zeros(4), [0.5, 0.5, 0.1, 0.5], 5)
+    with pytest.raises(sq.SclerpQPError, match=message):
+        sq.time_parameterize(sq.robots.scara(), rows, **kwargs)
+
+
+def test_a_robot_name_is_no_robot():
+    with pytest.raises(sq.SclerpQPError, match=r"robot must be a sclerp_qp\.Robot .* to time a path, got str"):
+        sq.time_parameterize("baxter", np.zeros((2, 7)))
+
+
+def test_a_row_beyond_any_joint_value_is_refused():
+    rows = np.vstack([np.zeros(4), [1e300, 0.0, 0.0, 0.0]])
+    with pytest.raises(sq.InvalidPathError, match=r"row 1 .* shoulder = 1e\+300, beyond"):
+        sq.time_parameterize(sq.robots.scara(), rows)
+
+
+@pytest.mark.parametrize("apart", [1e-13, 1e-11, 1e-9, 1e-7])
+def test_two_rows_a_hair_apart_are_timed_at_their_bang_bang_bound(apart):
+    robot = sq.robots.baxter()
+    q0 = np.full(7, 0.2)
+    step = apart * np.linspace(1.0, -0.5, 7)
+    traj = sq.time_parameterize(robot, np.vstack([q0, q0 + step]))
+    assert traj.duration > 0.0
+    assert traj.duration == pytest.approx(traj.lower_bound, rel=1e-9)
+    _, q, qd, qdd = traj.sample(traj.duration / 50)
+    np.testing.assert_array_equal(q[[0, -1]], [q0, q0 + step])
+    assert np.all(np.abs(qd) <= robot.velocity_limits * (1 + 1e-9))
+    assert np.all(np.abs(qdd) <= robot.acceleration_limits * (1 + 1e-9))
+    assert np.all(np.abs(q - q0) <= np.abs(step) + 1e-15)  # on the segment (to an ulp of q0)
+
+
+def test_times_that_are_not_numbers_are_refused(arm_plan):
+    robot, plan = arm_plan
+    traj = sq.time_parameterize(robot, plan)
+    for t in ("x", HUGE, [[0.1]], None):
+        with pytest.raises(sq.SclerpQPError, match="t "):
+            traj.at(t)
+
+
+def test_sample_refuses_more_than_max_samples(arm_plan, monkeypatch):
+    from sclerp_qp.timing import trajectory
+
+    robot, plan = arm_plan
+    traj = sq.time_parameterize(robot, plan)
+    monkeypatch.setattr(trajectory, "MAX_SAMPLES", 1000)
+    t, *_ = traj.sample(traj.duration / 990)
+    assert len(t) <= 1000
+    with pytest.raises(sq.SclerpQPError, match=r"at most 1000 samples: dt >= ") as info:
+        traj.sample(traj.duration / 5000)
+    smallest = float(str(info.value).split("dt >= ")[1].split(" s")[0])
+    assert len(traj.sample(smallest * 1.001)[0]) <= 1000
+    with pytest.raises(sq.SclerpQPError, match="dt must be a positive number"):
+        traj.sample(HUGE)
+
+
+def test_a_toppra_solution_that_stops_inside_the_path_names_where(monkeypatch):
+    import toppra.algorithm
+
+    real = toppra.algorithm.TOPPRA.compute_parameterization
+
+    def stalled(self, *args, **kwargs):
+        sdd, sd, v = real(self, *args, **kwargs)
+        sd = sd.copy()
+        sd[3] = 0.0
+        return sdd, sd, v
+
+    monkeypatch.setattr(toppra.algorithm.TOPPRA, "compute_parameterization", stalled)
+    rows = np.linspace(np.zeros(4), [0.5, 0.5, 0.1, 0.5], 5)
+    with pytest.raises(
+        sq.TimingError, match=r"stops inside it: the path speed is 0 at gridpoint 3"
+    ):
+        sq.time_parameterize(sq.robots.scara(), rows)
+
+
+_odd = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(-(10**400), 10**400),
+    st.booleans(),
+    st.none(),
+    st.text(max_size=3),
+    st.sampled_from([0.5, 1, 64, "0.5", 2.5, np.float64(0.3), np.int64(100)]),
+)
+
+
+@settings(max_examples=60, deadline=None, database=None)
+@given(
+    name=st.sampled_from(["velocity_scale", "acceleration_scale", "path_tolerance", "intervals"]),
+    value=_odd,
+)
+def test_any_argument_gives_a_trajectory_within_the_limits_or_a_sclerp_error(name, value):
+    robot = sq.robots.scara()
+    rows = np.linspace(np.zeros(4), [0.5, 0.5, 0.1, 0.5], 5)
+    try:
+        traj = sq.time_parameterize(robot, rows, **{name: value})
+    except sq.SclerpQPError as exc:
+        assert name in str(exc)
+        return
+    assert np.isfinite(traj.duration) and traj.duration >= traj.lower_bound * (1 - 1e-9)
+    scale = float(value) if name.endswith("scale") else 1.0
+    limits = {
+        "velocity_scale": robot.velocity_limits,
+        "acceleration_scale": robot.acceleration_limits,
+    }
+    for key, got in (("velocity_scale", traj.qd), ("acceleration_scale", traj.qdd)):
+        bound = limits[key] * (scale if name == key else 1.0)
+        assert np.all(np.abs(got) <= bound * (1 + 1e-6))
