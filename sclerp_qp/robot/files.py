@@ -53,13 +53,14 @@ def load_robot(spec: str | Path, ee_site: str | None = None):
             file whose keys are the keywords of :meth:`Robot.from_screws` (``home`` a 4x4 list),
             or an ``.xml``/``.mjcf``/``.urdf`` file.
         ee_site: The end-effector site (or body) of a model file (required there); a bundled arm
-            and a screw description use their own site ``"ee"``.
+            and a screw description use their own site ``"ee"`` (any other name is refused).
 
     Raises:
         UnknownChoiceError: An unknown key in a screw file (lists the valid keys).
         InvalidRobotError: An unknown name that is no file either (lists the bundled names), a
             missing or unreadable file, a key of the wrong type, missing keys, a bad model.
-        InvalidInputError: ``ee_site`` missing for a model file or given for a bundled arm.
+        InvalidInputError: ``ee_site`` missing for a model file, or another than ``"ee"`` for a
+            bundled arm or a screw description.
     """
     from . import bundled as robots
     from .robot import Robot
@@ -79,6 +80,8 @@ def load_robot(spec: str | Path, ee_site: str | None = None):
         raise InvalidRobotError(f"{err}; or give a robot file ({formats})")
     if suffix not in SCREW_FILES + MODEL_FILES:
         raise InvalidRobotError(f"robot file {spec!r}: unknown format {suffix!r}; valid: {formats}")
+    if path.is_dir():
+        raise InvalidRobotError(f"robot file {spec!r} is a directory, not a file")
     if not path.is_file():
         raise InvalidRobotError(f"robot file {spec!r} does not exist")
     if suffix in MODEL_FILES:
@@ -92,6 +95,11 @@ def load_robot(spec: str | Path, ee_site: str | None = None):
             raise
         except (TypeError, ValueError, OverflowError) as exc:
             raise InvalidRobotError(f"robot file {path.name}: {_one_line(exc)}") from exc
+    if ee_site not in (None, "ee"):
+        raise InvalidInputError(
+            f"ee_site applies to a model file; the screw description {path.name} ends at its "
+            f"home pose, site 'ee', not {ee_site!r}"
+        )
     keys = read_screw_file(path)
     unknown = sorted(set(keys) - set(SCREW_KEYS))
     if unknown:
@@ -135,6 +143,11 @@ def read_screw_file(path: str | Path) -> dict[str, Any]:
     except ValueError as exc:  # json.JSONDecodeError and tomllib.TOMLDecodeError
         raise InvalidRobotError(
             f"{path.name} is not valid {path.suffix[1:]}: {_one_line(exc)}"
+        ) from None
+    except RecursionError:
+        raise InvalidRobotError(
+            f"{path.name} nests lists or tables too deeply to read (a screw description is at "
+            "most three levels deep)"
         ) from None
     if not isinstance(data, dict):
         raise InvalidRobotError(f"{path.name} must hold a table (object) of from_screws keywords")

@@ -79,3 +79,23 @@ def test_messages_name_the_argument_not_the_flag(tmp_path):
         load_robot(model)
     with pytest.raises(InvalidInputError, match="ee_site applies to a model file"):
         load_robot("baxter", "hand")
+
+
+def test_a_file_nested_too_deeply_is_refused_not_a_recursion_error(tmp_path):
+    path = write(tmp_path, '{"axes": ' + "[" * 100_000 + "]" * 100_000 + "}")
+    with pytest.raises(InvalidRobotError, match=r"arm\.json nests lists or tables too deeply"):
+        load_robot(path)
+
+
+def test_a_directory_named_like_a_model_file_is_called_a_directory(tmp_path):
+    folder = tmp_path / "x.xml"
+    folder.mkdir()
+    with pytest.raises(InvalidRobotError, match=r"x\.xml' is a directory, not a file"):
+        load_robot(folder, "ee")
+
+
+def test_an_end_effector_a_screw_description_does_not_have_is_refused(tmp_path):
+    path = write(tmp_path, json.dumps(ARM))
+    assert load_robot(path, "ee").ee_site == "ee"
+    with pytest.raises(InvalidInputError, match=r"arm\.json ends at its home pose, site 'ee', not"):
+        load_robot(path, "tool0")

@@ -337,7 +337,9 @@ def test_bad_arguments_are_refused_by_name(kwargs, message):
 
 
 def test_a_robot_name_is_no_robot():
-    with pytest.raises(sq.SclerpQPError, match=r"robot must be a sclerp_qp\.Robot .* to time a path, got str"):
+    with pytest.raises(
+        sq.SclerpQPError, match=r"robot must be a sclerp_qp\.Robot .* to time a path, got str"
+    ):
         sq.time_parameterize("baxter", np.zeros((2, 7)))
 
 
