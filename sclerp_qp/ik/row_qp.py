@@ -56,6 +56,7 @@ from ..robot.robot import Robot
 from .collision_limit import CollisionLimit
 from .fast_row import FastRowObjective, wxyz_xyz
 from .solvers import c_float, check_solver, solve_box_qp
+from .user_objects import check_user_objects
 from .weights import QpWeights
 
 DT = 1.0
@@ -102,8 +103,9 @@ class RowQP:
                 ``DampingTask`` and ``PostureTask`` objects too (slower, the same numbers).
 
         Raises:
-            InvalidInputError: A robot that is not a :class:`~sclerp_qp.Robot`, bad weights, or
-                a task or limit that is not a mink one.
+            InvalidInputError: A robot that is not a :class:`~sclerp_qp.Robot`, bad weights, a
+                task or limit that is not a mink one, or one that does not fit the robot's model
+                (:func:`~sclerp_qp.ik.user_objects.check_user_objects`).
             UnknownChoiceError: A solver qpsolvers does not have.
         """
         if not isinstance(robot, Robot):
@@ -154,6 +156,11 @@ class RowQP:
             self._frame = mink.FrameTask(robot.ee_site, "site", 1.0, 1.0)
             self._damping = mink.DampingTask(model, 1.0)
             self._posture = mink.PostureTask(model, 1.0)
+        user = [lim for lim in self.limits if not isinstance(lim, CollisionLimit)]
+        if self.tasks or user:
+            check_user_objects(
+                model, self.tasks, user, lambda task: self._task_sum((task,)), self._limit_rows
+            )
 
     # -- public API -----------------------------------------------------------------------------
 

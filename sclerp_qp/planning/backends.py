@@ -34,6 +34,7 @@ import cloudpickle
 import loky
 import numpy as np
 
+from .._checks import shown
 from ..errors import InvalidInputError, MissingDependencyError, UnknownChoiceError
 
 BACKENDS = ("serial", "process", "ray")
@@ -60,18 +61,28 @@ Progress = Callable[[int, int], None]
 """``progress(done, total)``, called after every finished job."""
 
 
-def check_backend(backend: str, workers: int | None, address: str | None = None) -> None:
-    """Raise for an unknown backend, ``workers < 1``, or an ``address`` without Ray.
+def check_backend(
+    backend: str,
+    workers: int | None,
+    address: str | None = None,
+    progress: Progress | None = None,
+) -> None:
+    """Raise for an unknown backend, ``workers < 1``, an ``address`` without Ray, or a
+    ``progress`` that is not callable.
 
     Raises:
         UnknownChoiceError: ``backend`` is not one of :data:`BACKENDS`.
-        InvalidInputError: ``workers`` is not a positive integer, or ``address`` is given for a
-            backend other than ``"ray"``.
+        InvalidInputError: ``workers`` is not a positive integer, ``address`` is given for a
+            backend other than ``"ray"``, or ``progress`` is neither None nor callable.
     """
+    if progress is not None and not callable(progress):
+        raise InvalidInputError(
+            f"progress must be None or a callable taking (done, total), got {shown(progress)}"
+        )
     if backend not in BACKENDS:
         raise UnknownChoiceError("backend", backend, BACKENDS)
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)):
-        raise InvalidInputError(f"workers must be a positive integer or None, got {workers!r}")
+        raise InvalidInputError(f"workers must be a positive integer or None, got {shown(workers)}")
     if workers is not None and workers < 1:
         raise InvalidInputError(f"workers must be >= 1, got {workers}")
     if address is not None and backend != "ray":
@@ -121,7 +132,7 @@ def map_jobs(
             context that does not pickle.
         MissingDependencyError: ``backend="ray"`` without Ray installed.
     """
-    check_backend(backend, workers, address)
+    check_backend(backend, workers, address, progress)
     if not jobs:
         return []
     if backend == "serial":

@@ -103,10 +103,11 @@ def plan_many(
     Raises:
         UnknownChoiceError: An unknown backend, method or option (checked before any job runs).
         InvalidInputError: ``workers < 1``, a job that is not a pair, ``address`` without Ray,
-            options or a robot that do not pickle for a parallel backend, or a bad option value.
+            a ``progress`` that is not callable, options or a robot that do not pickle for a
+            parallel backend, or a bad option value.
         MissingDependencyError: ``backend="ray"`` without Ray installed.
     """
-    check_backend(backend, workers, address)
+    check_backend(backend, workers, address, progress)
     batch = _Batch(robot, method, dict(options))
     _check_options(batch)
     parsed = [_job(job, i) for i, job in enumerate(_as_list(jobs))]

@@ -20,6 +20,21 @@ from .result import Repair
 DEFAULT_REPAIRS: tuple[str, ...] = ("null_space", "damped", "blend", "path", "joint_space")
 """The repairs tried, in order, when the limits block the screw (see :mod:`.repairs`)."""
 
+MIN_TOLERANCE = 1e-10
+"""The smallest ``position_tolerance`` (m) and ``orientation_tolerance`` (rad): an arm's pose is
+computed to about 1e-15 (rounding over a metre-sized chain) and its IK converges to ~1e-13, so
+a tolerance near that is met by chance, after seconds of escalated search (1e-12), or never
+(1e-300: "unreachable" with the final error at 1e-16)."""
+
+MAX_IK_SAMPLES = 1000
+"""The most ``ik_samples``: the goal IK escalates to about ten times as many starts before it
+calls a goal unreachable (1000 samples: ~10 000 starts, about a minute on a Baxter goal out of
+reach)."""
+
+MAX_ITERATIONS = 100_000
+"""The most ``max_iterations``: ``pinv`` keeps a row per iteration, so a budget far beyond what a
+plan needs is memory taken for rows that go nowhere."""
+
 
 class Progress(NamedTuple):
     """How far a plan has got, passed to ``PlanOptions.progress``.
@@ -39,14 +54,16 @@ class PlanOptions:
     """Options of :func:`~sclerp_qp.plan`, with defaults a user can trust.
 
     Attributes:
-        position_tolerance: The goal is reached within this position error (m).
-        orientation_tolerance: And within this orientation error (rad).
+        position_tolerance: The goal is reached within this position error (m), at least
+            :data:`MIN_TOLERANCE`.
+        orientation_tolerance: And within this orientation error (rad), at least
+            :data:`MIN_TOLERANCE`.
         max_step: The most any joint may move between two rows (rad or m). The robot's velocity
             limits scale it per joint: joint i moves at most ``max_step * v_i / max(v)``.
         solver: The qpsolvers backend of the ``qp`` method (``"daqp"``, ``"osqp"``, ...).
         max_iterations: The iteration budget (``pinv``: rows; ``qp``: QP solves per tracking
             attempt, each row attempt at least one, and 4x that over the whole plan); a plan that
-            runs out ends with status ``max_iterations``.
+            runs out ends with status ``max_iterations``. At most :data:`MAX_ITERATIONS`.
         schedule: The tau schedule of ``pinv``: ``"seed"`` or ``"kinlib"``.
         beta: The step gain of ``pinv`` (the seed: 1).
         repair: Whether ``qp`` may repair a path the limits block.
@@ -55,7 +72,7 @@ class PlanOptions:
             (:class:`~sclerp_qp.OptimizerOptions`): fewer candidates (``prescreen``, ``keep``) or
             iterations plan a repaired move faster and, on some cases, farther from the screw.
         ik_samples: Random starts of the multi-start IK the repairs use (escalated before a goal
-            is called unreachable).
+            is called unreachable), 0 to :data:`MAX_IK_SAMPLES`.
         seed: Seed of the random starts, for reproducible plans.
         weights: The QP weights.
         tasks: Extra ``mink.Task`` objects added to the objective of every ``qp`` row (built on
@@ -96,8 +113,14 @@ class PlanOptions:
         """Return self after checking every field; raise naming the first bad one."""
         for name in ("position_tolerance", "orientation_tolerance", "max_step", "beta"):
             check_positive(getattr(self, name), name)
-        check_int(self.max_iterations, "max_iterations", minimum=1)
-        check_int(self.ik_samples, "ik_samples", minimum=0)
+        for name, unit in (("position_tolerance", "m"), ("orientation_tolerance", "rad")):
+            if getattr(self, name) < MIN_TOLERANCE:
+                raise InvalidInputError(
+                    f"{name} must be at least {MIN_TOLERANCE:g} {unit}, got "
+                    f"{getattr(self, name):.3g}: floats do not resolve an arm's pose finer"
+                )
+        check_int(self.max_iterations, "max_iterations", minimum=1, maximum=MAX_ITERATIONS)
+        check_int(self.ik_samples, "ik_samples", minimum=0, maximum=MAX_IK_SAMPLES)
         check_int(self.seed, "seed", minimum=0)
         check_bool(self.repair, "repair")
         if not isinstance(self.path_optimizer, OptimizerOptions):

@@ -235,6 +235,8 @@ class _LockedLimit(mink.Limit):
         ({"solvr": "osqp"}, UnknownChoiceError, "unknown option 'solvr'"),
         ({"max_step": -1.0}, InvalidInputError, "max_step must be a positive number"),
         ({"address": "auto"}, InvalidInputError, "needs backend='ray'"),
+        ({"progress": "x"}, InvalidInputError, "progress must be None or a callable"),
+        ({"progress": 3, "backend": "serial"}, InvalidInputError, "progress must be None or a"),
         ({"limits": [_LockedLimit()]}, InvalidInputError, "do not pickle"),
     ],
 )

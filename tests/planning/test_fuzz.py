@@ -18,6 +18,8 @@ floats = st.floats(allow_nan=True, allow_infinity=True, width=64)
 odd = st.one_of(
     floats,
     st.integers(-(10**6), 10**6),
+    st.integers(-(10**400), 10**400),  # beyond any float: refused by name, no OverflowError
+    st.sampled_from([10**400, 1e-300, 1e300, np.float64(0.0), np.int64(7), 1000, 1001]),
     st.booleans(),
     st.none(),
     st.text(max_size=4),
@@ -165,3 +167,33 @@ def test_sclerp_returns_rigid_transforms_or_refuses(a, angle, tau):
 def test_broken_mjcf_text_is_refused(text):
     with pytest.raises(sq.SclerpQPError):
         sq.Robot.from_mjcf(text or "<x/>", "ee")
+
+
+HUGE = 10**400
+
+
+@FUZZ
+@given(
+    where=st.sampled_from(["q_start", "goal", "radius", "center", "clearance"]),
+    value=st.sampled_from([HUGE, -HUGE, 1e300, -1e300, 1e-300, float("nan")]),
+)
+def test_extreme_numbers_anywhere_give_a_result_or_a_sclerp_error(where, value):
+    q0, T = np.zeros(7), BAXTER.fk([0.3, -0.5, 0.2, 1.2, 0.1, 0.4, 0.0])
+    center, radius, clearance = [1.0, 1.0, 1.0], 0.05, 0.01
+    if where == "q_start":
+        q0 = [value, 0, 0, 0, 0, 0, 0]
+    elif where == "goal":
+        T = T.tolist()
+        T[0][3] = value
+    elif where == "radius":
+        radius = value
+    elif where == "center":
+        center = [value, 0.0, 0.0]
+    else:
+        clearance = value
+    try:
+        ball = sq.Sphere(center=center, radius=radius)
+    except sq.SclerpQPError:
+        return
+    with np.errstate(all="ignore"):
+        _plan(BAXTER, q0, T, obstacles=[ball], clearance=clearance, max_iterations=2000)

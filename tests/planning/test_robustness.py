@@ -235,3 +235,29 @@ def test_plan_sequence_needs_a_sequence_of_poses(baxter, goals):
 def test_tasks_and_limits_must_be_sequences(baxter, option, value):
     with pytest.raises(sq.SclerpQPError, match=f"{option} must be a sequence of mink"):
         sq.plan(baxter, np.zeros(7), baxter.fk(Q_L), **{option: value})
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "message"),
+    [
+        ("position_tolerance", 1e-300, r"position_tolerance must be at least 1e-10 m, got 1e-300"),
+        ("orientation_tolerance", 1e-11, r"orientation_tolerance must be at least 1e-10 rad"),
+        ("ik_samples", 100_000, r"ik_samples must be an integer in \[0, 1000\], got 100000"),
+        ("max_iterations", 10**9, r"max_iterations must be an integer in \[1, 100000\]"),
+    ],
+)
+def test_options_beyond_their_documented_bounds_are_refused_before_planning(
+    baxter, option, value, message
+):
+    T_far = baxter.fk(np.zeros(7))
+    T_far[:3, 3] += 5.0  # out of reach: planning it with these options would take minutes
+    with pytest.raises(sq.InvalidInputError, match=message):
+        sq.plan(baxter, np.zeros(7), T_far, **{option: value})
+
+
+def test_the_smallest_tolerances_are_met_by_forward_kinematics(baxter):
+    T = baxter.fk(Q_L)
+    res = sq.plan(baxter, np.zeros(7), T, position_tolerance=1e-10, orientation_tolerance=1e-10)
+    assert res.success
+    reached = baxter.fk(res.q[-1])
+    assert np.linalg.norm(reached[:3, 3] - T[:3, 3]) <= 1e-10
