@@ -142,6 +142,14 @@ class OptimizedPath(NamedTuple):
 SOLVERS = ("auto", "piqp", "osqp")
 """The optimiser's QP backends: ``"auto"`` is PIQP when it is installed, else OSQP."""
 
+MAX_WAYPOINTS = 1000
+"""The most ``OptimizerOptions.waypoints``, ten times the default: every SQP iteration solves a
+QP over all K rows (K x n variables), and a repaired move's time grows faster than K."""
+
+MAX_SQP_ITERATIONS = 1000
+"""The most ``screen_iterations`` and ``iterations`` of a candidate (with ``stall = 0`` every one
+runs)."""
+
 
 @dataclass(frozen=True)
 class OptimizerOptions:
@@ -149,11 +157,12 @@ class OptimizerOptions:
 
     Attributes:
         waypoints: The fewest rows K of a refined path (more when a candidate's joint travel needs
-            them at 70% of the step bound).
+            them at 70% of the step bound), at most :data:`MAX_WAYPOINTS`.
         coarsening: Screening uses ``K / coarsening`` waypoints and ``coarsening`` times the step.
         prescreen: How many candidates, those with the smallest largest error as given, are
             screened.
-        screen_iterations: SQP iterations of each candidate at the coarse resolution.
+        screen_iterations: SQP iterations of each candidate at the coarse resolution (at most
+            :data:`MAX_SQP_ITERATIONS`, as ``iterations``).
         keep: How many of the best screened candidates are refined.
         iterations: SQP iterations of a refined candidate.
         trust_region: The initial trust-region radius on each joint (rad or m); tau gets half.
@@ -189,11 +198,12 @@ class OptimizerOptions:
     def __post_init__(self) -> None:
         if not isinstance(self.solver, str) or self.solver not in SOLVERS:
             raise InvalidInputError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
-        for name in ("waypoints", "coarsening", "prescreen", "keep"):
+        check_int(self.waypoints, "waypoints", minimum=1, maximum=MAX_WAYPOINTS)
+        for name in ("coarsening", "prescreen", "keep"):
             check_int(getattr(self, name), name, minimum=1)
         check_bool(self.position_pass, "position_pass")
         for name in ("screen_iterations", "iterations"):
-            check_int(getattr(self, name), name, minimum=0)
+            check_int(getattr(self, name), name, minimum=0, maximum=MAX_SQP_ITERATIONS)
         if check_real(self.stall, "stall") < 0.0:
             raise InvalidInputError(f"stall must be a number >= 0, got {self.stall!r}")
         for name in ("trust_region", "mean_weight", "smooth_weight", "goal_weight"):

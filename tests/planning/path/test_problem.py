@@ -45,3 +45,14 @@ def test_bad_problem_and_options_are_named():
 def test_the_position_pass_option_must_be_a_bool():
     with pytest.raises(InvalidInputError, match="position_pass must be True or False, got 1"):
         sq.OptimizerOptions(position_pass=1)
+
+
+def test_the_optimiser_effort_is_bounded_by_documented_maxima():
+    from sclerp_qp.planning.path.problem import MAX_SQP_ITERATIONS, MAX_WAYPOINTS
+
+    assert sq.OptimizerOptions(waypoints=MAX_WAYPOINTS).waypoints == MAX_WAYPOINTS
+    with pytest.raises(InvalidInputError, match=r"waypoints must be an integer in \[1, 1000\]"):
+        sq.OptimizerOptions(waypoints=10**9)  # 24 GB before this bound
+    for name in ("iterations", "screen_iterations"):
+        with pytest.raises(InvalidInputError, match=rf"{name} must be an integer in \[0, 1000\]"):
+            sq.OptimizerOptions(**{name: MAX_SQP_ITERATIONS + 1})

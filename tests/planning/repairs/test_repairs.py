@@ -131,7 +131,9 @@ def test_path_optimizer_options_of_the_wrong_type_are_refused(value, message):
 def test_bad_optimizer_option_values_name_the_field():
     with pytest.raises(sq.InvalidInputError, match="keep must be an integer >= 1, got 0"):
         sq.OptimizerOptions(keep=0)
-    with pytest.raises(sq.InvalidInputError, match=r"iterations must be an integer >= 0, got 2\.5"):
+    with pytest.raises(
+        sq.InvalidInputError, match=r"iterations must be an integer in \[0, 1000\], got 2\.5"
+    ):
         sq.OptimizerOptions(iterations=2.5)
     with pytest.raises(sq.InvalidInputError, match="trust_region must be a positive number"):
         sq.OptimizerOptions(trust_region=float("inf"))
