@@ -397,7 +397,7 @@ def run_door(
         progress: Called with a short message for each slow step; the step runs inside the
             context manager it returns (the CLI shows the elapsed time on stderr). Where the
             context manager yields a callable, the planning passes it the planner's
-            :class:`~sclerp_qp.planning.options.Progress` (``PlanOptions.progress``).
+            :class:`~sclerp_qp.planning.options.Progress` (``plan_sequence(..., progress=...)``).
         dt: Sampling step of the timed CSVs (s).
         velocity_scale: Fraction of the velocity limits the trajectories use, in (0, 1].
         acceleration_scale: Fraction of the acceleration limits, in (0, 1].

@@ -20,7 +20,7 @@ def stage(message: str, bar: bool = False) -> Iterator[Callable[[Progress], None
 
     On a terminal the elapsed time ticks every half second; otherwise one line before and one
     after. With ``bar`` on a terminal a tqdm progress bar is shown instead and the block gets a
-    callback to feed it (``PlanOptions.progress``); elsewhere it gets None.
+    callback to feed it (``plan(..., progress=...)``); elsewhere it gets None.
     """
     if bar:
         from tqdm import tqdm

@@ -16,7 +16,7 @@ from ..ik.row_qp import RowQP
 from ..ik.weights import QpWeights
 from ..robot.kinematic import Kinematic
 from .diagnostics import BranchExit, ForcedDeviation
-from .options import PlanOptions
+from .options import PlanOptions, ProgressCallback
 from .result import Repair
 
 
@@ -139,6 +139,7 @@ class PlanContext:
         row: The row QP (default tasks, the user's mink tasks and limits, obstacle rows).
         guarded: True when rows carry extra constraints (obstacles, user limits), so that a
             joint-space move, which ignores them, is not an option.
+        progress: The caller's progress callback (``plan(..., progress=...)``), or None.
     """
 
     robot: Kinematic
@@ -146,10 +147,15 @@ class PlanContext:
     bounds: Bounds
     row: RowSolver
     guarded: bool
+    progress: ProgressCallback | None = None
 
     @classmethod
     def of(
-        cls, robot: Kinematic, opts: PlanOptions, avoid: ObstacleAvoidance | None = None
+        cls,
+        robot: Kinematic,
+        opts: PlanOptions,
+        avoid: ObstacleAvoidance | None = None,
+        progress: ProgressCallback | None = None,
     ) -> PlanContext:
         """The context of a plan: the row QP with the user's tasks and limits (and ``avoid``'s
         clearance rows as a :class:`~sclerp_qp.ik.collision_limit.CollisionLimit`), counted
@@ -157,7 +163,8 @@ class PlanContext:
         limits = [*opts.limits, *([CollisionLimit(robot, avoid)] if avoid else [])]
         row = RowQP(robot, opts.weights, opts.solver, opts.tasks, limits)
         budgeted = BudgetedRow(row, PLAN_BUDGET * opts.max_iterations)
-        return cls(robot, opts, Bounds.of(robot, opts.max_step), budgeted, guarded=bool(limits))
+        bounds = Bounds.of(robot, opts.max_step)
+        return cls(robot, opts, bounds, budgeted, guarded=bool(limits), progress=progress)
 
     def admissible(self, q: NDArray) -> bool:
         """True if ``q`` satisfies the extra rows with ``dq = 0`` (e.g. keeps its clearance)."""

@@ -8,7 +8,7 @@ from typing import NamedTuple
 
 import mink
 
-from .._checks import check_bool, check_int, check_positive, check_real
+from .._checks import check_bool, check_int, check_positive, check_real, shown
 from ..errors import InvalidInputError, UnknownChoiceError
 from ..geometry.screw import get_schedule
 from ..ik.solvers import check_solver
@@ -37,7 +37,8 @@ plan needs is memory taken for rows that go nowhere."""
 
 
 class Progress(NamedTuple):
-    """How far a plan has got, passed to ``PlanOptions.progress``.
+    """How far a plan has got, passed to the ``progress`` callback of
+    :func:`~sclerp_qp.plan` and :func:`~sclerp_qp.plan_sequence`.
 
     Attributes:
         stage: What is running, e.g. ``"goal 2/3"`` or ``"goal 2/3: screw"``.
@@ -47,6 +48,22 @@ class Progress(NamedTuple):
 
     stage: str
     fraction: float
+
+
+ProgressCallback = Callable[[Progress], object]
+"""``progress(Progress(stage, fraction))``: the ``progress`` argument of a plan."""
+
+
+def check_progress(progress: object) -> None:
+    """Refuse a ``progress`` that is neither None nor callable, before any planning.
+
+    Raises:
+        InvalidInputError: Naming what it got.
+    """
+    if progress is not None and not callable(progress):
+        raise InvalidInputError(
+            f"progress must be None or a callable taking a Progress, got {shown(progress)}"
+        )
 
 
 @dataclass(frozen=True)
@@ -84,10 +101,6 @@ class PlanOptions:
             keeps every robot geom ``clearance`` from each (and non-adjacent links from each
             other), and the result reports the clearance of every method's path.
         clearance: The distance (m) to keep from the obstacles, >= 0.
-        progress: None, or a callable that takes a :class:`Progress`: called after each goal of
-            :func:`~sclerp_qp.plan_sequence` and, at most once a percent of tau, while the
-            screw is tracked (a progress bar). What it returns is ignored; what it raises
-            propagates (e.g. ``KeyboardInterrupt`` to cancel).
     """
 
     position_tolerance: float = 1e-4
@@ -107,7 +120,6 @@ class PlanOptions:
     limits: Sequence[mink.Limit] = ()
     obstacles: tuple = ()
     clearance: float = 0.01
-    progress: Callable[[Progress], object] | None = None
 
     def validated(self) -> PlanOptions:
         """Return self after checking every field; raise naming the first bad one."""
@@ -149,10 +161,6 @@ class PlanOptions:
         for name in self.repairs:
             if not isinstance(name, str) or name not in names:
                 raise UnknownChoiceError("repair", name, names)
-        if self.progress is not None and not callable(self.progress):
-            raise InvalidInputError(
-                f"progress must be None or a callable taking a Progress, got {self.progress!r}"
-            )
         kinds = (("tasks", self.tasks, mink.Task), ("limits", self.limits, mink.Limit))
         for kind, items, base in kinds:
             if not isinstance(items, (list, tuple)) or not all(isinstance(x, base) for x in items):

@@ -35,7 +35,7 @@ from .context import PLAN_BUDGET, BudgetExhausted, Outcome, PlanContext
 from .diagnostics import Diagnosis, diagnose
 from .evaluate import evaluate_path
 from .joint_line import joint_line
-from .options import PlanOptions, Progress
+from .options import PlanOptions, Progress, ProgressCallback, check_progress
 from .pinv import plan_pinv
 from .repairs import REPAIRS, RepairProblem, select
 from .result import PlanResult, Repair, Status
@@ -49,6 +49,8 @@ def plan(
     q_start: ArrayLike,
     T_goal: ArrayLike,
     method: str = "qp",
+    *,
+    progress: ProgressCallback | None = None,
     **options: object,
 ) -> PlanResult:
     """Plan a joint path from ``q_start`` that moves the end effector along the screw to ``T_goal``.
@@ -58,6 +60,9 @@ def plan(
         q_start: The start configuration (n,), inside the joint limits.
         T_goal: The goal pose ``T_world_ee`` (4x4 rigid transform, metres).
         method: ``"qp"`` (default) or ``"pinv"``.
+        progress: None, or a callable taking a :class:`Progress`, called at most once a percent
+            of tau while ``qp`` tracks the screw (a progress bar). What it returns is ignored;
+            what it raises propagates (e.g. ``KeyboardInterrupt`` to cancel).
         **options: Fields of :class:`PlanOptions`.
 
     Returns:
@@ -65,13 +70,15 @@ def plan(
 
     Raises:
         UnknownChoiceError: For an unknown method, solver, schedule or option name.
+        InvalidInputError: For a bad option value or a ``progress`` that is not callable.
         InvalidConfigurationError: For a ``q_start`` of the wrong length, with NaN, or outside the
             limits (naming the joint and by how much).
         InvalidTransformError: For a ``T_goal`` that is not a rigid 4x4 transform.
     """
     opts = _options(method, options)
+    check_progress(progress)
     q0 = _check_start(robot, q_start)
-    return _plan(robot, q0, as_transform(T_goal, "T_goal"), method, opts)
+    return _plan(robot, q0, as_transform(T_goal, "T_goal"), method, opts, progress)
 
 
 def plan_sequence(
@@ -79,6 +86,8 @@ def plan_sequence(
     q_start: ArrayLike,
     goals: Sequence[ArrayLike],
     method: str = "qp",
+    *,
+    progress: ProgressCallback | None = None,
     **options: object,
 ) -> list[PlanResult]:
     """Plan one segment per goal, each starting from the last row of the one before.
@@ -86,10 +95,17 @@ def plan_sequence(
     A segment that fails does not stop the sequence: the next starts where it ended. (A ``pinv``
     segment may end outside the limits; the next one then starts there, as the seed's script does.)
 
+    Args:
+        robot, q_start, method, **options: As in :func:`plan`.
+        goals: The goal poses, 4x4 each.
+        progress: As in :func:`plan`, called after each goal too; its stages name the goal
+            (``"goal 2/3"``, ``"goal 2/3: screw"``) and its fractions are of the whole sequence.
+
     Returns:
         One :class:`PlanResult` per goal, in order.
     """
     opts = _options(method, options)
+    check_progress(progress)
     q = _check_start(robot, q_start)
     if (
         not isinstance(goals, (Sequence, np.ndarray))
@@ -104,25 +120,29 @@ def plan_sequence(
         raise InvalidInputError("goals must contain at least one pose")
     targets = [as_transform(T, f"goals[{i}]") for i, T in enumerate(goals)]
     results: list[PlanResult] = []
-    report, total = opts.progress, len(targets)
+    total = len(targets)
     for k, T_goal in enumerate(targets):
-        goal_opts = opts
-        if report is not None:
+        within = None
+        if progress is not None:
             name = f"goal {k + 1}/{total}"
 
             def within(p: Progress, name: str = name, k: int = k) -> None:
-                report(Progress(f"{name}: {p.stage}", (k + p.fraction) / total))
+                progress(Progress(f"{name}: {p.stage}", (k + p.fraction) / total))
 
-            goal_opts = replace(opts, progress=within)
-        results.append(_plan(robot, q, T_goal, method, goal_opts))
+        results.append(_plan(robot, q, T_goal, method, opts, within))
         q = results[-1].q_final
-        if report is not None:
-            report(Progress(f"goal {k + 1}/{total}", (k + 1) / total))
+        if progress is not None:
+            progress(Progress(f"goal {k + 1}/{total}", (k + 1) / total))
     return results
 
 
 def _plan(
-    robot: Kinematic, q0: NDArray, T_goal: NDArray, method: str, opts: PlanOptions
+    robot: Kinematic,
+    q0: NDArray,
+    T_goal: NDArray,
+    method: str,
+    opts: PlanOptions,
+    progress: ProgressCallback | None = None,
 ) -> PlanResult:
     t0 = time.perf_counter()
     avoid = None
@@ -131,7 +151,7 @@ def _plan(
     if method == "pinv":
         outcome = plan_pinv(robot, q0, T_goal, opts)
     else:
-        outcome = _plan_qp(PlanContext.of(robot, opts, avoid), q0, T_goal)
+        outcome = _plan_qp(PlanContext.of(robot, opts, avoid, progress), q0, T_goal)
         # Every row inside the limits exactly (the QP box and joint lines stay there up to an ulp).
         outcome.rows = list(np.clip(outcome.rows, robot.lower, robot.upper))
     return _result(robot, outcome, T_goal, method, opts, time.perf_counter() - t0, avoid)

@@ -88,7 +88,7 @@ def track(
     dtau, escapes = dtau_max, 0
     q, tau, iterations = q0.copy(), 0.0, 0
     rows = [q.copy()]
-    report, reported = opts.progress, 0.0
+    report, reported = ctx.progress, 0.0
     try:
         if q_goal is not None:
             rows += self_motion(ctx, q0, T_start, q_goal)

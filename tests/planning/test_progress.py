@@ -1,4 +1,4 @@
-"""Tests of PlanOptions.progress: validated, called after each goal and while tracking."""
+"""Tests of plan's progress argument: checked first, called after each goal and while tracking."""
 
 from __future__ import annotations
 
@@ -6,13 +6,28 @@ import numpy as np
 import pytest
 
 from sclerp_qp import PlanOptions, Progress, plan, plan_sequence, robots
-from sclerp_qp.errors import InvalidInputError
+from sclerp_qp.errors import InvalidInputError, UnknownChoiceError
 
 
-def test_progress_must_be_callable_or_none():
-    assert PlanOptions(progress=None).validated().progress is None
-    with pytest.raises(InvalidInputError, match="progress must be None or a callable"):
-        PlanOptions(progress=3).validated()
+@pytest.mark.parametrize("call", [plan, plan_sequence])
+def test_progress_must_be_callable_or_none_and_is_checked_before_planning(call):
+    arm = robots.scara()
+    q0 = np.array([0.0, 0.0, 0.1, 0.0])
+    goal = arm.fk(np.array([0.3, 0.4, 0.1, 0.2]))
+    goals = goal if call is plan else [goal]
+    with pytest.raises(InvalidInputError, match=r"progress must be None or a callable.*got 3"):
+        call(arm, q0, goals, progress=3)
+    with pytest.raises(InvalidInputError, match="progress must be None"):
+        call(arm, q0 + 100.0, goals, progress="x")  # before the start is even looked at
+    assert call(arm, q0, goals, progress=None)
+
+
+def test_progress_is_no_plan_option():
+    assert "progress" not in PlanOptions.__dataclass_fields__
+    with pytest.raises(TypeError):
+        PlanOptions(progress=print)  # type: ignore[call-arg]
+    with pytest.raises(UnknownChoiceError, match="unknown option 'progres'"):
+        plan(robots.scara(), np.array([0.0, 0.0, 0.1, 0.0]), np.eye(4), progres=print)
 
 
 def test_plan_sequence_reports_each_goal_and_the_tracking():
