@@ -146,17 +146,19 @@ class PlanOptions:
             )
         for name in ("solver", "schedule"):
             if not isinstance(getattr(self, name), str):
-                raise InvalidInputError(f"{name} must be a name (str), got {getattr(self, name)!r}")
+                raise InvalidInputError(
+                    f"{name} must be a name (str), got {shown(getattr(self, name))}"
+                )
         check_solver(self.solver)
         get_schedule(self.schedule)
         if not (check_real(self.clearance, "clearance") >= 0.0):
-            raise InvalidInputError(f"clearance must be >= 0 (m), got {self.clearance!r}")
+            raise InvalidInputError(f"clearance must be >= 0 (m), got {shown(self.clearance)}")
         check_obstacles(self.obstacles)
         names = [r.value for r in Repair if r is not Repair.NONE]
         if isinstance(self.repairs, str) or not isinstance(self.repairs, (tuple, list)):
             raise InvalidInputError(
                 f"repairs must be a tuple of repair names ({', '.join(names)}), got "
-                f"{self.repairs!r}"
+                f"{shown(self.repairs)}"
             )
         for name in self.repairs:
             if not isinstance(name, str) or name not in names:
@@ -165,6 +167,6 @@ class PlanOptions:
         for kind, items, base in kinds:
             if not isinstance(items, (list, tuple)) or not all(isinstance(x, base) for x in items):
                 raise InvalidInputError(
-                    f"{kind} must be a sequence of mink.{base.__name__} objects, got {items!r}"
+                    f"{kind} must be a sequence of mink.{base.__name__} objects, got {shown(items)}"
                 )
         return self
