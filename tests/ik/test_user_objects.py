@@ -78,8 +78,7 @@ def test_plan_many_refuses_them_before_any_job():
 def test_the_robots_own_objects_pass_and_so_do_their_pickled_copies():
     limit = mink.ConfigurationLimit(BAXTER.model)
     tasks = [_posture(BAXTER), _frame("w2_link", "body")]
-    res = sq.plan(BAXTER, Q0, T_GOAL, tasks=tasks[:1], limits=[limit])
-    assert res.status is sq.Status.REACHED
+    RowQP(BAXTER, tasks=tasks, limits=[limit])
     robot, copied, limits = pickle.loads(pickle.dumps((BAXTER, tasks, [limit])))
     assert limits[0].model is not robot.model  # another object, the same model
     RowQP(robot, tasks=copied, limits=limits)

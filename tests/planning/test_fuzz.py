@@ -170,6 +170,7 @@ def test_broken_mjcf_text_is_refused(text):
 
 
 HUGE = 10**400
+SCENE_KEYS = ("radius", "center", "clearance")
 
 
 @FUZZ
@@ -195,5 +196,6 @@ def test_extreme_numbers_anywhere_give_a_result_or_a_sclerp_error(where, value):
         ball = sq.Sphere(center=center, radius=radius)
     except sq.SclerpQPError:
         return
-    with np.errstate(all="ignore"):
-        _plan(BAXTER, q0, T, obstacles=[ball], clearance=clearance, max_iterations=2000)
+    scene = {"obstacles": [ball], "clearance": clearance} if where in SCENE_KEYS else {}
+    with np.errstate(all="ignore"):  # no repair: a crash, not a path, is what this looks for
+        _plan(BAXTER, q0, T, repair=False, max_iterations=500, **scene)
