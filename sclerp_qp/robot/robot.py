@@ -203,23 +203,29 @@ class Robot:
                 a prismatic joint's entry may be None and only places its link's geometry.
             home: 4x4 home pose M = ``T_world_ee`` at q = 0 (the seed's gst0).
             lower: (n,) lower limits (rad or m), finite. q = 0 need not lie inside the limits.
-            upper: (n,) upper limits (rad or m), finite.
+            upper: (n,) upper limits (rad or m), finite. A joint with ``lower == upper`` is
+                locked at that value: it stays in the model but is no joint of the robot, whose
+                ``n``, ``names`` and ``q`` count the others
+                (:mod:`~sclerp_qp.robot.screws`).
             joint_types: ``"revolute"`` / ``"prismatic"`` per joint (default: all revolute).
             names: Joint names (default ``j0, j1, ...``).
-            velocity_limits: (n,) positive speed limits (default:
-                :data:`~sclerp_qp.robot.joints.DEFAULT_VELOCITY_LIMITS` by joint type).
-            acceleration_limits: (n,) positive acceleration limits (default:
+            velocity_limits: (n,) speed limits in :data:`~sclerp_qp.robot.screws.RATE_RANGE`
+                (default: :data:`~sclerp_qp.robot.joints.DEFAULT_VELOCITY_LIMITS` by joint type).
+            acceleration_limits: (n,) acceleration limits in the same range (default:
                 :data:`~sclerp_qp.robot.joints.DEFAULT_ACCELERATION_LIMITS` by joint type).
-            link_radius: Capsule radius (m) of the link geometry.
-            model_name: The MJCF model name.
+            link_radius: Capsule radius (m) of the link geometry, positive, at most
+                :data:`~sclerp_qp.robot.screws.MAX_LINK_RADIUS`.
+            model_name: The MJCF model name, a non-empty string.
 
         Raises:
             InvalidRobotError: Lists of different lengths, a zero or non-unit axis, a revolute
-                joint without a point, lower > upper, a bad name, speed or acceleration limit.
+                joint without a point, a point or home position beyond
+                :data:`~sclerp_qp.robot.screws.MAX_EXTENT`, lower > upper, every joint locked,
+                a bad name, speed or acceleration limit, link radius or model name.
             UnknownChoiceError: An unknown joint type.
             InvalidTransformError: ``home`` is not a rigid transform.
         """
-        xml = screw_chain_mjcf(
+        chain = screw_chain_mjcf(
             axes,
             points,
             home,
@@ -232,7 +238,8 @@ class Robot:
             link_radius=link_radius,
             model_name=model_name,
         )
-        return cls(mujoco.MjSpec.from_string(xml), EE_SITE, xml=xml, source=ModelSource(xml))
+        spec = mujoco.MjSpec.from_string(chain.xml)
+        return cls(spec, EE_SITE, chain.joints, xml=chain.xml, source=ModelSource(chain.xml))
 
     @classmethod
     def from_mjcf(

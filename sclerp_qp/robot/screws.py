@@ -5,19 +5,26 @@ Forward kinematics of the generated model are the product of exponentials
 ``S_i = (-ω_i × q_i, ω_i)`` for a revolute joint and ``S_i = (ω_i, 0)`` for a prismatic one: one
 nested body per joint, every body frame at the world origin with identity orientation, joint i
 placed at q_i along ω_i, and the end-effector site :data:`EE_SITE` at ``M`` in the last body.
+
+A joint whose lower and upper limits are equal is *locked* at that value: its body is placed at
+``exp([S_i] v)`` (the factor it contributes at its value v), its MuJoCo joint stays in the model
+without a range, and it is no joint of the robot (as a scene's door hinge is not): the robot's
+``n`` and ``q`` count the other joints. (MuJoCo cannot hold an equal range: it would leave the
+joint unlimited, and the robot would move it.)
 """
 
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._checks import as_array, as_transform, as_vector
-from ..errors import InvalidRobotError, UnknownChoiceError
+from .._checks import as_array, as_transform, as_vector, check_positive, shown
+from ..errors import InvalidInputError, InvalidRobotError, UnknownChoiceError
 from .joints import (
     DEFAULT_ACCELERATION_LIMITS,
     DEFAULT_VELOCITY_LIMITS,
@@ -44,6 +51,30 @@ EE_SITE = "ee"
 LINK_RADIUS = 0.04
 """Default radius (m) of the capsules that :meth:`Robot.from_screws` draws along the chain."""
 
+MAX_LINK_RADIUS = 1.0
+"""The thickest link (m) :meth:`Robot.from_screws` draws: no arm's links are thicker."""
+
+MAX_EXTENT = 1e6
+"""The largest coordinate (m) of a joint point or of the home pose: beyond it the links' masses
+and inertias overflow MuJoCo's arithmetic."""
+
+RATE_RANGE = (1e-6, 1e6)
+"""Speed (rad/s or m/s) and acceleration (rad/s² or m/s²) limits must lie in this range: below,
+MuJoCo's numbers round them to zero; above, the timing's arithmetic overflows."""
+
+
+class ChainMJCF(NamedTuple):
+    """The generated model and which of its joints the robot moves.
+
+    Attributes:
+        xml: The MJCF text.
+        joints: The robot's joints: every joint but the locked ones (lower == upper).
+    """
+
+    xml: str
+    joints: tuple[str, ...]
+
+
 _MIN_LINK_LENGTH = 1e-6
 _LINK_COLORS = ("0.80 0.20 0.15 1", "0.25 0.25 0.28 1")
 
@@ -61,11 +92,14 @@ def screw_chain_mjcf(
     *,
     link_radius: float = LINK_RADIUS,
     model_name: str = "arm",
-) -> str:
-    """The MJCF of a screw chain, every input checked first.
+) -> ChainMJCF:
+    """The MJCF of a screw chain and its moving joints, every input checked first.
 
     Arguments and errors are those of :meth:`sclerp_qp.Robot.from_screws`.
     """
+    radius = _link_radius(link_radius)
+    if not isinstance(model_name, str) or not model_name:
+        raise InvalidRobotError(f"model_name must be a non-empty string, got {shown(model_name)}")
     for key, value in (("names", names), ("joint_types", joint_types)):
         if isinstance(value, str):
             raise InvalidRobotError(f"{key} must be a list of strings, got the string {value!r}")
@@ -89,6 +123,12 @@ def screw_chain_mjcf(
     omegas = _unit_axes(as_array(axes, "axes", (n, 3)), names)
     anchors = _anchors(points, types, names)
     M = as_transform(home, "home")
+    for what, values in (("points", anchors), ("home's position", M[:3, 3])):
+        if np.abs(values).max() > MAX_EXTENT:
+            raise InvalidRobotError(
+                f"{what} must lie within {MAX_EXTENT:g} m of the origin, got "
+                f"{np.abs(values).max():.3g} m"
+            )
     lo = as_vector(lower, n, "lower")
     hi = as_vector(upper, n, "upper")
     for name, a, b in zip(names, lo, hi, strict=True):
@@ -98,26 +138,50 @@ def screw_chain_mjcf(
             raise InvalidRobotError(
                 f"joint {name!r}: limits [{a:g}, {b:g}] exceed +-{MAX_LIMIT:g} (rad or m)"
             )
-    if velocity_limits is None:
-        speeds = np.array([DEFAULT_VELOCITY_LIMITS[k] for k in types])
-    else:
-        speeds = as_vector(velocity_limits, n, "velocity_limits")
-    for name, s in zip(names, speeds, strict=True):
-        if s <= 0.0:
-            raise InvalidRobotError(f"joint {name!r}: velocity limit {s:g} must be positive")
-    if acceleration_limits is None:
-        accels = np.array([DEFAULT_ACCELERATION_LIMITS[k] for k in types])
-    else:
-        accels = as_vector(acceleration_limits, n, "acceleration_limits")
-    for name, a in zip(names, accels, strict=True):
-        if a <= 0.0:
-            raise InvalidRobotError(f"joint {name!r}: acceleration limit {a:g} must be positive")
-    if not link_radius > 0.0:
-        raise InvalidRobotError(f"link_radius must be positive, got {link_radius}")
-
-    return _chain_xml(
-        model_name, names, types, omegas, anchors, M, lo, hi, speeds, accels, link_radius
+    speeds = _rates(velocity_limits, "velocity_limits", names, types, DEFAULT_VELOCITY_LIMITS)
+    accels = _rates(
+        acceleration_limits, "acceleration_limits", names, types, DEFAULT_ACCELERATION_LIMITS
     )
+    moving = tuple(name for name, a, b in zip(names, lo, hi, strict=True) if a < b)
+    if not moving:
+        raise InvalidRobotError(
+            "every joint is locked (lower == upper): a robot needs at least one joint that moves"
+        )
+    xml = _chain_xml(model_name, names, types, omegas, anchors, M, lo, hi, speeds, accels, radius)
+    return ChainMJCF(xml, moving)
+
+
+def _link_radius(value: object) -> float:
+    try:
+        radius = check_positive(value, "link_radius", " (m)")
+    except InvalidInputError as exc:
+        raise InvalidRobotError(str(exc)) from None
+    if radius > MAX_LINK_RADIUS:
+        raise InvalidRobotError(
+            f"link_radius must be at most {MAX_LINK_RADIUS:g} m, got {radius:g}"
+        )
+    return radius
+
+
+def _rates(
+    values: ArrayLike | None,
+    key: str,
+    names: tuple[str, ...],
+    types: tuple[str, ...],
+    defaults: dict[str, float],
+) -> NDArray:
+    """Per-joint speed or acceleration limits, each in :data:`RATE_RANGE` (or the defaults)."""
+    if values is None:
+        return np.array([defaults[k] for k in types])
+    rates = as_vector(values, len(names), key)
+    low, high = RATE_RANGE
+    for i, (name, r) in enumerate(zip(names, rates, strict=True)):
+        if not low <= r <= high:
+            raise InvalidRobotError(
+                f"{key}[{i}] (joint {name!r}) must be a positive number in [{low:g}, {high:g}], "
+                f"got {r:g}"
+            )
+    return rates
 
 
 def _chain_length(**lists: object) -> int:
@@ -222,12 +286,13 @@ def _chain_xml(
     ET.SubElement(parent, "light", name="sun", pos="0 0 3", dir="0 0 -1", directional="true")
     ends = [*anchors[1:], home[:3, 3]]
     for i, name in enumerate(names):
-        parent = ET.SubElement(parent, "body", name=f"{name}_link")
-        joint = {
-            "name": name,
-            "axis": mjcf_numbers(axes[i]),
-            "range": mjcf_numbers([lower[i], upper[i]]),
-        }
+        body = {"name": f"{name}_link"}
+        joint = {"name": name, "axis": mjcf_numbers(axes[i])}
+        if lower[i] < upper[i]:
+            joint["range"] = mjcf_numbers([lower[i], upper[i]])
+        else:  # locked: the body at the joint's fixed factor, the joint no robot joint
+            body.update(_locked_frame(types[i], axes[i], anchors[i], float(lower[i])))
+        parent = ET.SubElement(parent, "body", body)
         if types[i] == "revolute":
             joint.update(type="hinge", pos=mjcf_numbers(anchors[i]))
         else:
@@ -247,3 +312,15 @@ def _chain_xml(
     )
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _locked_frame(kind: str, axis: NDArray, anchor: NDArray, value: float) -> dict[str, str]:
+    """The body frame ``exp([S] value)`` of a locked joint (relative to its parent, whose frame
+    is the world's at q = 0): a turn about the axis through ``anchor``, or a slide along it."""
+    if kind == "prismatic":
+        return {"pos": mjcf_numbers(value * axis)}
+    quat = np.array([np.cos(value / 2.0), *(np.sin(value / 2.0) * axis)])
+    R = np.empty(9)
+    mujoco.mju_quat2Mat(R, quat)
+    pos = anchor - R.reshape(3, 3) @ anchor
+    return {"pos": mjcf_numbers(pos), "quat": mjcf_numbers(quat)}

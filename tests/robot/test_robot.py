@@ -11,6 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import sclerp_qp as sq
 from sclerp_qp import robots
 from sclerp_qp.errors import (
     InvalidConfigurationError,
@@ -467,11 +468,38 @@ def test_good_arguments_build():
             "unknown type of joint 'j1' 'ball'; valid choices: prismatic, revolute",
         ),
         (_with(names=["a", "a", "b"]), InvalidRobotError, "distinct"),
-        (_with(velocity_limits=[1, 0, 1]), InvalidRobotError, "'j1': velocity limit 0"),
+        (
+            _with(velocity_limits=[1, 0, 1]),
+            InvalidRobotError,
+            r"velocity_limits\[1\] \(joint 'j1'\) must be a positive number in \[1e-06, 1e\+06\]",
+        ),
+        (
+            _with(velocity_limits=[1, 1e-320, 1]),  # MuJoCo's numeric would read it as 0
+            InvalidRobotError,
+            r"velocity_limits\[1\] \(joint 'j1'\) must be a positive number",
+        ),
         (
             _with(acceleration_limits=[1, 1, -2]),
             InvalidRobotError,
-            "'j2': acceleration limit -2 must be positive",
+            r"acceleration_limits\[2\] \(joint 'j2'\) must be a positive number .* got -2",
+        ),
+        (_with(link_radius="0.05"), InvalidRobotError, "link_radius must be a positive number"),
+        (_with(link_radius=1e300), InvalidRobotError, "link_radius must be at most 1 m"),
+        (_with(model_name=5), InvalidRobotError, "model_name must be a non-empty string, got 5"),
+        (
+            _with(points=[(0, 0, 0), (1e300, 0, 0), None]),
+            InvalidRobotError,
+            r"points must lie within 1e\+06 m of the origin",
+        ),
+        (
+            _with(home=[[1, 0, 0, 1e300], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]),
+            InvalidRobotError,
+            "home's position must lie within",
+        ),
+        (
+            _with(lower=[0.5, 0.2, 0.1], upper=[0.5, 0.2, 0.1]),
+            InvalidRobotError,
+            "every joint is locked",
         ),
         (_with(acceleration_limits=[1, 1]), InvalidRobotError, "acceleration_limits 2"),
         (_with(upper=[1, 1, np.inf]), ValueError, "upper contains NaN or inf"),
@@ -481,6 +509,26 @@ def test_good_arguments_build():
 def test_from_screws_refuses_bad_input(kwargs, error, message):
     with pytest.raises(error, match=message):
         Robot.from_screws(**kwargs)
+
+
+def test_a_locked_joint_stays_at_its_value_and_is_no_joint_of_the_robot():
+    locked = Robot.from_screws(**_with(lower=[-1, 0.5, 0], upper=[1, 0.5, 0.2]))
+    free = Robot.from_screws(**_GOOD)
+    assert locked.n == 2 and locked.names == ("j0", "j2")
+    np.testing.assert_array_equal(locked.lower, [-1, 0])
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        q = rng.uniform(locked.lower, locked.upper)
+        T = free.fk([q[0], 0.5, q[1]])
+        np.testing.assert_allclose(locked.fk(q), T, atol=1e-12)
+    res = sq.plan(locked, [0.0, 0.05], locked.fk([0.6, 0.15]))
+    assert res.success and res.q.shape[1] == 2
+    np.testing.assert_allclose(
+        locked.fk(res.q[-1])[:3, 3], locked.fk([0.6, 0.15])[:3, 3], atol=1e-4
+    )
+    copy = pickle.loads(pickle.dumps(locked))
+    assert copy.names == locked.names
+    np.testing.assert_array_equal(copy.fk([0.3, 0.1]), locked.fk([0.3, 0.1]))
 
 
 def test_axis_within_tolerance_is_normalised():
