@@ -62,3 +62,8 @@ class InvalidPathError(InvalidInputError):
 
 class TimingError(SclerpQPError):
     """toppra found no time parameterisation of a valid path (a numerical failure)."""
+
+
+class AssumedLimitsWarning(UserWarning):
+    """A robot model gives no speed or acceleration limit for some joints: defaults stand in
+    (``robot.assumed_limits`` names them)."""

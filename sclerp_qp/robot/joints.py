@@ -11,12 +11,14 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InvalidRobotError, UnknownChoiceError
+from ..errors import AssumedLimitsWarning, InvalidRobotError, UnknownChoiceError
+from .mjcf import ACCELERATION_LIMIT_PREFIX, VELOCITY_LIMIT_PREFIX
 
 JOINT_TYPES = ("revolute", "prismatic")
 """The joint types of a serial chain: a MuJoCo hinge or slide joint."""
@@ -160,3 +162,69 @@ def numeric_limits(
             raise InvalidRobotError(f"numeric {prefix + name!r} must hold one positive number")
         limits[i] = value
     return limits
+
+
+HOME_KEYFRAME = "home"
+"""A model keyframe of this name (as Menagerie models have) is the robot's home configuration."""
+
+
+class AssumedLimits(NamedTuple):
+    """The robot joints whose model gives no speed or no acceleration limit (the defaults,
+    :data:`DEFAULT_VELOCITY_LIMITS` and :data:`DEFAULT_ACCELERATION_LIMITS`, stand in).
+
+    Attributes:
+        velocity: Joints without a ``velocity_limit/<joint>`` numeric (or URDF speed).
+        acceleration: Joints without an ``acceleration_limit/<joint>`` numeric.
+    """
+
+    velocity: tuple[str, ...] = ()
+    acceleration: tuple[str, ...] = ()
+
+    def sentence(self) -> str:
+        """What was assumed, for a warning; empty when nothing was."""
+        parts = []
+        for kind, names, defaults, units in (
+            ("speed", self.velocity, DEFAULT_VELOCITY_LIMITS, ("rad/s", "m/s")),
+            ("acceleration", self.acceleration, DEFAULT_ACCELERATION_LIMITS, ("rad/s²", "m/s²")),
+        ):
+            if names:
+                parts.append(
+                    f"no {kind} limit for {', '.join(names)}: {defaults['revolute']:.4g} "
+                    f"{units[0]} (hinge) or {defaults['prismatic']:g} {units[1]} (slide) assumed"
+                )
+        return "; ".join(parts)
+
+
+def assumed_limits(model: mujoco.MjModel, names: Sequence[str]) -> AssumedLimits:
+    """Which of ``names`` have no speed and which no acceleration numeric in ``model``."""
+
+    def missing(prefix: str) -> tuple[str, ...]:
+        numeric = mujoco.mjtObj.mjOBJ_NUMERIC
+        return tuple(n for n in names if mujoco.mj_name2id(model, numeric, prefix + n) < 0)
+
+    return AssumedLimits(missing(VELOCITY_LIMIT_PREFIX), missing(ACCELERATION_LIMIT_PREFIX))
+
+
+def warn_assumed(assumed: AssumedLimits, label: str) -> None:
+    """Warn (an :class:`~sclerp_qp.errors.AssumedLimitsWarning`) when limits were assumed."""
+    sentence = assumed.sentence()
+    if sentence:
+        warnings.warn(
+            f'{label}: {sentence}; give <numeric name="velocity_limit/JOINT"> (and '
+            "acceleration_limit/JOINT) entries to set them (robot.assumed_limits lists them)",
+            AssumedLimitsWarning,
+            stacklevel=4,
+        )
+
+
+def home_configuration(
+    model: mujoco.MjModel, qpos_adr: NDArray, lower: NDArray, upper: NDArray
+) -> NDArray[np.float64]:
+    """The robot joints' values in the model's :data:`HOME_KEYFRAME` keyframe when it has one
+    inside the limits, else in ``model.qpos0``."""
+    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, HOME_KEYFRAME)
+    if key >= 0:
+        q = model.key_qpos[key][qpos_adr].astype(float)
+        if np.all(q >= lower) and np.all(q <= upper):
+            return q
+    return model.qpos0[qpos_adr].astype(float)

@@ -34,10 +34,13 @@ from .joints import (
     DEFAULT_ACCELERATION_LIMITS,
     DEFAULT_VELOCITY_LIMITS,
     MJ_JOINT_TYPES,
+    assumed_limits,
     check_ranges,
+    home_configuration,
     limit_unlimited_hinges,
     numeric_limits,
     robot_joints,
+    warn_assumed,
 )
 from .mjcf import ACCELERATION_LIMIT_PREFIX, VELOCITY_LIMIT_PREFIX, compile_spec
 from .screws import EE_SITE, LINK_RADIUS, screw_chain_mjcf
@@ -73,6 +76,9 @@ class Robot:
         velocity_limits: Joint speed limits (rad/s or m/s), positive.
         acceleration_limits: Joint acceleration limits (rad/s² or m/s²), positive; used by
             :func:`sclerp_qp.time_parameterize`.
+        assumed_limits: The joints whose model gives no speed or acceleration limit, where the
+            defaults stand in (:class:`~sclerp_qp.robot.joints.AssumedLimits`; loading such a
+            model file warns).
         qpos_adr: Index of each robot joint in ``model.qpos``.
         dof_adr: Index of each robot joint in ``model.qvel`` (Jacobian columns).
     """
@@ -110,13 +116,14 @@ class Robot:
         if spec.site(ee_site) is None:
             body = spec.body(ee_site)
             if body is None:
-                sites = [s.name for s in spec.sites if s.name]
-                if not sites:
+                frames = [s.name for s in spec.sites if s.name]
+                frames += [b.name for b in spec.bodies if b.name and b.name != "world"]
+                if not frames:
                     raise InvalidRobotError(
-                        f"the model has no site or body named {ee_site!r} and no named sites; "
-                        "add <site name=...> at the end effector"
+                        f"the model has no site or body named {ee_site!r} and no named site or "
+                        "body; add <site name=...> at the end effector"
                     )
-                raise UnknownChoiceError("end-effector site", ee_site, sites)
+                raise UnknownChoiceError("end-effector site or body", ee_site, frames)
             body.add_site(name=ee_site)
             xml = None
         for i, joint in enumerate(spec.joints):
@@ -162,7 +169,8 @@ class Robot:
                 DEFAULT_ACCELERATION_LIMITS,
             )
         )
-        self._q_home = _frozen(model.qpos0[self.qpos_adr].astype(float))
+        self.assumed_limits = assumed_limits(model, self.names)
+        self._q_home = _frozen(home_configuration(model, self.qpos_adr, self.lower, self.upper))
         self._qpos_index = _as_index(self.qpos_adr)
         self._dof_index = _as_index(self.dof_adr)
         self._site_body = int(model.site_bodyid[site_id])
@@ -277,12 +285,17 @@ class Robot:
             except ValueError as exc:
                 raise InvalidRobotError(f"MuJoCo cannot parse the MJCF text: {exc}") from exc
             add_urdf_velocity_limits(spec, text, "the model text")
-            return cls(spec, ee_site, joints, xml=text, source=ModelSource(text))
+            robot = cls(spec, ee_site, joints, xml=text, source=ModelSource(text))
+            return _warned(robot, "the model text")
         path = Path(path_or_xml)
+        if path.is_dir():
+            raise InvalidRobotError(f"model file {str(path)!r} is a directory, not a file")
         if not path.is_file():
             raise InvalidRobotError(f"model file {str(path)!r} does not exist")
         try:
-            if path.suffix.lower() == ".mjcf":  # MuJoCo picks its decoder by the extension
+            # MuJoCo picks its decoder by the exact extension: .mjcf, .XML, .URDF are parsed
+            # from their text (meshes still relative to the file).
+            if path.suffix not in (".xml", ".urdf"):
                 spec = mujoco.MjSpec.from_string(path.read_text())
                 spec.modelfiledir = str(path.resolve().parent) + "/"
             else:
@@ -293,7 +306,7 @@ class Robot:
         if path.suffix.lower() == ".urdf" and text is not None:
             add_urdf_velocity_limits(spec, text, repr(str(path)))
         source = None if text is None else ModelSource(text, str(path.resolve()))
-        return cls(spec, ee_site, joints, source=source)
+        return _warned(cls(spec, ee_site, joints, source=source), repr(path.name))
 
     @classmethod
     def from_spec(
@@ -308,7 +321,7 @@ class Robot:
         bit. Only the copy's :attr:`spec` is the six-digit one, and with it what is compiled from
         the spec: the obstacle-clearance model of ``obstacles`` (geometry to about 1e-6 m).
         """
-        return cls(spec.copy(), ee_site, joints)
+        return _warned(cls(spec.copy(), ee_site, joints), "the spec")
 
     # -- accessors ------------------------------------------------------------------------------
 
@@ -319,7 +332,9 @@ class Robot:
 
     @property
     def q_home(self) -> NDArray[np.float64]:
-        """The home configuration, ``model.qpos0`` of the robot joints (zeros for screw arms)."""
+        """The home configuration: the robot joints in the model's keyframe ``home`` if it has
+        one inside the limits (Menagerie models do), else ``model.qpos0`` (zeros for screw
+        arms)."""
         return self._q_home.copy()
 
     def to_mjcf(self) -> str:
@@ -487,6 +502,12 @@ def _unpickle(
     if model is not None:
         return Robot(source.parse(), ee_site, joints, model=model)
     return Robot(source.parse(), ee_site, joints, source.text if verbatim else None, source)
+
+
+def _warned(robot: Robot, label: str) -> Robot:
+    """``robot``, after a warning if its model leaves speed or acceleration limits to defaults."""
+    warn_assumed(robot.assumed_limits, label)
+    return robot
 
 
 def _frozen(a: NDArray) -> NDArray:

@@ -16,7 +16,8 @@ def add_urdf_velocity_limits(spec: mujoco.MjSpec, text: str, label: str) -> None
     """Copy a URDF's ``<limit velocity=...>`` into ``velocity_limit/<joint>`` numerics.
 
     MuJoCo's URDF import drops joint speeds; a zero or missing speed (URDF's "unspecified") is
-    skipped, as is a joint that already has a numeric. Text whose root is not ``<robot>`` (MJCF)
+    skipped, as is a joint that already has a numeric; a negative or non-finite one is
+    refused. Text whose root is not ``<robot>`` (MJCF)
     is left alone.
 
     Args:
@@ -43,5 +44,10 @@ def add_urdf_velocity_limits(spec: mujoco.MjSpec, text: str, label: str) -> None
             raise InvalidRobotError(
                 f"{label}: joint {name!r} has a non-numeric velocity limit"
             ) from exc
-        if speed > 0.0 and math.isfinite(speed) and VELOCITY_LIMIT_PREFIX + name not in present:
+        if not (math.isfinite(speed) and speed >= 0.0):
+            raise InvalidRobotError(
+                f"{label}: joint {name!r} has velocity limit {limit.get('velocity')!r}; a speed "
+                "must be a positive number (0, URDF's 'unspecified', takes the default)"
+            )
+        if speed > 0.0 and VELOCITY_LIMIT_PREFIX + name not in present:
             spec.add_numeric(name=VELOCITY_LIMIT_PREFIX + name, data=[speed])

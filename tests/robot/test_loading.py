@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import math
+import pickle
 import warnings
 
 import numpy as np
 import pytest
 
-from sclerp_qp import Robot
-from sclerp_qp.errors import InvalidRobotError
+from sclerp_qp import Robot, robots
+from sclerp_qp.errors import AssumedLimitsWarning, InvalidRobotError
 
 
 def _arm(joint: str, compiler: str = "", inertial: bool = True) -> str:
@@ -51,6 +52,7 @@ def test_radian_looking_ranges_in_a_degree_file_warn():
 def test_degree_ranges_do_not_warn():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        warnings.simplefilter("ignore", AssumedLimitsWarning)  # the model has no speed limits
         Robot.from_mjcf(_arm('range="-120 120"'), "ee")
 
 
@@ -145,3 +147,36 @@ def test_from_mjcf_refuses_names_that_are_not_strings(args, match):
 def test_from_mjcf_refuses_a_source_that_is_no_path_or_text(source):
     with pytest.raises(InvalidRobotError, match="path_or_xml must be a file path or MJCF text"):
         Robot.from_mjcf(source, "ee")
+
+
+def test_a_model_without_speed_limits_warns_once_naming_the_joints_and_keeps_them():
+    text = _arm('range="-1 1"', '<compiler angle="radian"/>')
+    with pytest.warns(AssumedLimitsWarning, match=r"no speed limit for j, k: 3\.142 rad/s") as got:
+        arm = Robot.from_mjcf(text, "ee")
+    assert len(got) == 1 and "no acceleration limit for j, k" in str(got[0].message)
+    assert arm.assumed_limits == (("j", "k"), ("j", "k"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert pickle.loads(pickle.dumps(arm)).assumed_limits == arm.assumed_limits  # no warning
+    given = text.replace(
+        "<worldbody>",
+        '<custom><numeric name="velocity_limit/j" data="2"/></custom><worldbody>',
+    )
+    with pytest.warns(AssumedLimitsWarning, match=r"no speed limit for k:"):
+        assert Robot.from_mjcf(given, "ee").assumed_limits.velocity == ("k",)
+
+
+def test_the_bundled_arms_assume_no_limits():
+    for name in robots.BUNDLED:
+        assert robots.get(name).assumed_limits == ((), ())
+
+
+@pytest.mark.parametrize(("home", "expected"), [("0.4 -0.3", [0.4, -0.3]), ("3 0", [0.0, 0.0])])
+def test_a_home_keyframe_inside_the_limits_is_the_home_configuration(home, expected):
+    text = _arm('range="-1 1"', '<compiler angle="radian"/>').replace(
+        "</mujoco>", f'<keyframe><key name="home" qpos="{home}"/></keyframe></mujoco>'
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", AssumedLimitsWarning)
+        arm = Robot.from_mjcf(text, "ee")
+    np.testing.assert_array_equal(arm.q_home, expected)  # 3 rad lies outside j's range: qpos0

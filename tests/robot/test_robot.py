@@ -362,6 +362,29 @@ def test_urdf_with_a_non_numeric_speed_is_refused(tmp_path):
         Robot.from_mjcf(urdf, "tool")
 
 
+@pytest.mark.parametrize("speed", ["-1", "nan", "inf"])
+def test_urdf_with_a_negative_or_non_finite_speed_is_refused(tmp_path, speed):
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(_URDF_SPEEDS.replace('velocity="2.5"', f'velocity="{speed}"'))
+    with pytest.raises(InvalidRobotError, match=f"joint 'j1' has velocity limit '{speed}'"):
+        Robot.from_mjcf(urdf, "tool")
+
+
+@pytest.mark.parametrize("suffix", [".XML", ".Xml", ".MJCF", ".URDF"])
+def test_model_files_load_whatever_the_case_of_their_suffix(tmp_path, suffix):
+    text = _URDF_SPEEDS if suffix == ".URDF" else robots.scara().to_mjcf()
+    path = tmp_path / f"arm{suffix}"
+    path.write_text(text)
+    robot = Robot.from_mjcf(path, "tool" if suffix == ".URDF" else "ee")
+    assert robot.n == 2 if suffix == ".URDF" else robot.n == 4
+
+
+def test_a_directory_named_like_a_model_file_is_called_a_directory(tmp_path):
+    (tmp_path / "x.xml").mkdir()
+    with pytest.raises(InvalidRobotError, match=r"x\.xml' is a directory, not a file"):
+        Robot.from_mjcf(tmp_path / "x.xml", "ee")
+
+
 def test_from_spec_with_extra_geom_leaves_original_unchanged():
     robot = robots.baxter()
     spec = robot.spec
@@ -554,7 +577,7 @@ def test_from_mjcf_refuses_bad_models(tmp_path):
     with pytest.raises(InvalidRobotError, match="does not exist"):
         Robot.from_mjcf(tmp_path / "missing.xml", "ee")
     no_sites = "<mujoco><worldbody><body><joint/><geom size='.1'/></body></worldbody></mujoco>"
-    with pytest.raises(InvalidRobotError, match="no named sites"):
+    with pytest.raises(InvalidRobotError, match="no named site or body"):
         Robot.from_mjcf(no_sites, "ee")
 
 
