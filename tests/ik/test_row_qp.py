@@ -282,10 +282,9 @@ class WrongColumns(mink.Limit):
 
 def test_user_limit_with_wrong_shape_is_refused_before_the_solver():
     robot = sq.robots.panda()
-    q, T_target = _far_target(robot)
-    row = RowQP(robot, limits=[WrongColumns()])
+    # refused when the row QP is built (ik/user_objects.py), before any solve
     with pytest.raises(InvalidInputError, match=r"limit WrongColumns returned G of shape \(1, 8\)"):
-        row.solve(q, T_target, -np.ones(robot.n), np.ones(robot.n))
+        RowQP(robot, limits=[WrongColumns()])
 
 
 def test_inequalities_shapes(door_robot):
