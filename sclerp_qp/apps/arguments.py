@@ -209,10 +209,19 @@ def attach_negative_values(argv: Sequence[str]) -> list[str]:
     while i < len(args):
         token = args[i]
         nxt = args[i + 1] if i + 1 < len(args) else ""
-        if token in _NUMBER_LISTS and len(nxt) > 1 and nxt[0] == "-" and nxt[1] in "0123456789.":
+        if token in _NUMBER_LISTS and _negative_number_first(nxt):
             out.append(f"{token}={nxt}")
             i += 2
             continue
         out.append(token)
         i += 1
     return out
+
+
+def _negative_number_first(value: str) -> bool:
+    """Whether ``value`` starts with a negative number: ``-0.1,...``, ``-.5,...``, or ``-inf,...``
+    and ``-nan,...``, which the list's own parser then refuses with its message."""
+    head = value.split(",", 1)[0].lower()
+    if len(head) < 2 or head[0] != "-":
+        return False
+    return head[1] in "0123456789." or head[1:] in ("inf", "infinity", "nan")

@@ -15,8 +15,9 @@ of this package (a ``summary.json`` whose ``generator`` is ``"sclerp-qp"``) or w
 run left (no ``summary.json``, only names these outputs use); any other non-empty folder is refused
 unless ``force=True``, and even then only the files named above are replaced. Every file is
 written atomically (:mod:`.atomic`) and ``summary.json`` last, listing the files of this run: the
-files an earlier summary listed that this run did not rewrite are removed, and files an
-interrupted run left that this run did not rewrite are listed as ``stale``.
+files an earlier summary listed go with it before the first file is written (an interrupted run
+leaves no mix of two runs), and files an interrupted run left that this run did not rewrite are
+listed as ``stale``.
 """
 
 from __future__ import annotations
@@ -238,11 +239,12 @@ class Previous(NamedTuple):
 
 
 def read_previous(out_dir: Path) -> Previous:
-    """Read what an earlier run left in ``out_dir`` and remove its ``summary.json``.
+    """Read what an earlier run left in ``out_dir`` and remove its ``summary.json`` and the
+    files it listed.
 
     Call it before the first file of a run is written: until the new ``summary.json`` is
-    written last, the folder then looks like an interrupted run, never like a finished one
-    whose summary describes files that have since changed.
+    written last, the folder then looks like an interrupted run of this one, never like a
+    finished one whose summary describes files that have since changed, nor a mix of two runs.
     """
     for temp in out_dir.rglob(f".*{TEMP_MARK}*"):  # half-written files of an interrupted run
         temp.unlink(missing_ok=True)
@@ -261,6 +263,10 @@ def read_previous(out_dir: Path) -> Previous:
         unlisted = {f for f in files if _inside(f)} - set(listed)
     listed = {f for f in listed if isinstance(f, str) and _inside(f)}
     (out_dir / "summary.json").unlink()
+    # The earlier run's own files go with its summary: an interrupted run then leaves only its
+    # new files (no goal2.csv of this run beside an old goal2_timed.csv).
+    for name in sorted(listed):
+        (out_dir / name).unlink(missing_ok=True)
     return Previous(frozenset(listed), frozenset(unlisted))
 
 

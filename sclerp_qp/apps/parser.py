@@ -63,7 +63,7 @@ def _add_output_options(p: argparse.ArgumentParser, default: str, methods: bool 
         default=0.01,
         metavar="S",
         help="sampling step of the timed trajectories DIR/<method>/<move>_timed.csv "
-        "(s, default 0.01)",
+        "(s, default 0.01, at least 1e-4)",
     )
     p.add_argument(
         "--velocity-scale",
@@ -135,9 +135,9 @@ def _add_planner_options(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--ik-samples",
-        type=whole_number(1),
+        type=whole_number(0),
         metavar="N",
-        help="random starts of the goal IK the repairs use (default 12)",
+        help="random starts of the goal IK the repairs use (default 12, at most 1000)",
     )
     g.add_argument(
         "--seed", type=whole_number(0), metavar="N", help="seed of those starts (default 0)"

@@ -34,7 +34,7 @@ from .output import (
     write_timed,
 )
 from .render import RenderUnavailable
-from .timed import TimedMove, check_timing_options, time_moves, timing_summary
+from .timed import TimedMove, check_samples, check_timing_options, time_moves, timing_summary
 
 Results = Mapping[str, Sequence[PlanResult]]
 """For each method, one :class:`~sclerp_qp.PlanResult` per move."""
@@ -47,7 +47,7 @@ class Stage(Protocol):
     """Runs a slow step inside the context it returns, e.g. showing its elapsed time.
 
     With ``bar`` the context may yield a callable taking the planner's
-    :class:`~sclerp_qp.Progress`, which the planning then feeds (``PlanOptions.progress``).
+    :class:`~sclerp_qp.Progress`, which the planning then feeds (``plan(..., progress=...)``).
     """
 
     def __call__(self, message: str, bar: bool = False) -> AbstractContextManager[Any]: ...
@@ -188,9 +188,10 @@ def write_outputs(
         summary: Further ``summary.json`` entries, in order, before ``timing`` and
             ``render_note``.
     """
-    previous = read_previous(out_dir)
     with stage("timing the moves with toppra"):
         timed = {method: timing.time(robot, plans) for method, plans in results.items()}
+    check_samples(timed, timing.dt)  # before the folder is touched
+    previous = read_previous(out_dir)
     with stage("writing CSVs and figures"):
         summaries = write_paths(out_dir, robot.names, moves, results)
         files = [out_dir / s.csv for s in summaries]
@@ -213,11 +214,27 @@ def write_outputs(
             files,
             previous,
             **(summary or {}),
+            assumed_limits=assumed_limits_entry(robot),
             timing=timing.summary(timed),
             render_note=note,
         )
     )
     return Outputs(out_dir, summaries, timed, tuple(files), note)
+
+
+def assumed_limits_entry(robot) -> dict[str, dict[str, float]] | None:
+    """The ``assumed_limits`` entry of ``summary.json``: the joints whose model gave no speed
+    (``velocity``) or acceleration limit, and the default each took; None when there are none."""
+    assumed = getattr(robot, "assumed_limits", None)
+    if not assumed or not (assumed.velocity or assumed.acceleration):
+        return None
+    index = {name: i for i, name in enumerate(robot.names)}
+    return {
+        "velocity": {j: float(robot.velocity_limits[index[j]]) for j in assumed.velocity},
+        "acceleration": {
+            j: float(robot.acceleration_limits[index[j]]) for j in assumed.acceleration
+        },
+    }
 
 
 def describe_goals(moves: Sequence[str], goals: Sequence[NDArray], decimals: int) -> dict:

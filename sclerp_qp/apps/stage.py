@@ -16,7 +16,8 @@ if TYPE_CHECKING:
 
 @contextmanager
 def stage(message: str, bar: bool = False) -> Iterator[Callable[[Progress], None] | None]:
-    """Show ``message`` on stderr while the block runs, then the time it took.
+    """Show ``message`` on stderr while the block runs, then the time it took (or that it was
+    interrupted or failed after that time).
 
     On a terminal the elapsed time ticks every half second; otherwise one line before and one
     after. With ``bar`` on a terminal a tqdm progress bar is shown instead and the block gets a
@@ -56,12 +57,19 @@ def stage(message: str, bar: bool = False) -> Iterator[Callable[[Progress], None
     ticker = threading.Thread(target=tick, daemon=True) if tty else None
     if ticker:
         ticker.start()
+    outcome = "done in"
     try:
         yield None
+    except KeyboardInterrupt:
+        outcome = "interrupted after"
+        raise
+    except BaseException:
+        outcome = "failed after"
+        raise
     finally:
         done.set()
         if ticker:
             ticker.join()
         seconds = time.perf_counter() - t0
         lead = f"\r  {message} ... " if tty else "  "
-        print(f"{lead}done in {seconds:.1f} s", file=sys.stderr, flush=True)
+        print(f"{lead}{outcome} {seconds:.1f} s", file=sys.stderr, flush=True)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from itertools import pairwise
 from typing import NamedTuple
@@ -10,10 +9,12 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from .._checks import check_fraction, check_positive
 from ..errors import InvalidInputError
 from ..planning.result import PlanResult
 from ..timing import Trajectory, time_parameterize
 from ..timing.parameterize import limit_warning
+from ..timing.trajectory import MAX_SAMPLES
 
 
 class TimedMove(NamedTuple):
@@ -116,20 +117,45 @@ def timeline(
     return t, q, qd, qdd, move, starts
 
 
+MIN_DT = 1e-4
+"""The smallest sampling step (s) of the timed CSVs: a row every 0.1 ms, finer than any arm's
+controller needs; smaller steps only make files of millions of rows."""
+
+
 def check_timing_options(dt: float, velocity_scale: float, acceleration_scale: float) -> None:
-    """Refuse a sampling step that is not positive and scales outside (0, 1], before planning.
+    """Refuse a sampling step below :data:`MIN_DT` and scales outside (0, 1], before planning.
 
     Raises:
         InvalidInputError: Naming the option and its valid range.
     """
-    if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0.0):
-        raise InvalidInputError(f"dt (--dt) must be a positive number of seconds, got {dt!r}")
+    step = check_positive(dt, "dt (--dt)", " of seconds")
+    if step < MIN_DT:
+        raise InvalidInputError(
+            f"dt (--dt) must be at least {MIN_DT:g} s (MIN_DT: a timed row every 0.1 ms), "
+            f"got {step:g}"
+        )
     for name, value in (("velocity", velocity_scale), ("acceleration", acceleration_scale)):
-        if not (isinstance(value, int | float) and math.isfinite(value) and 0.0 < value <= 1.0):
-            raise InvalidInputError(
-                f"{name}_scale (--{name}-scale) must be in (0, 1] (a fraction of the "
-                f"{name} limits), got {value!r}"
-            )
+        check_fraction(
+            value, f"{name}_scale (--{name}-scale)", f" (a fraction of the {name} limits)"
+        )
+
+
+def check_samples(timed: Mapping[str, Sequence[TimedMove]], dt: float) -> None:
+    """Refuse a ``dt`` that would sample a trajectory more than
+    :data:`~sclerp_qp.timing.trajectory.MAX_SAMPLES` times (a slow trajectory, e.g. at a
+    small ``--velocity-scale``), before any file is written.
+
+    Raises:
+        InvalidInputError: Naming the method, the duration and the smallest ``dt`` allowed.
+    """
+    for method, moves in timed.items():
+        for traj in {id(m.trajectory): m.trajectory for m in moves}.values():
+            if traj.duration / dt + 2.0 > MAX_SAMPLES:
+                raise InvalidInputError(
+                    f"dt (--dt) = {dt:g} s would sample {method}'s {traj.duration:.4g} s "
+                    f"trajectory {traj.duration / dt:.3g} times; at most {MAX_SAMPLES}: "
+                    f"--dt >= {traj.duration / (MAX_SAMPLES - 2):.3g} s"
+                )
 
 
 def timing_summary(

@@ -127,7 +127,10 @@ def test_pinv_breaking_the_limits_beside_qp_is_no_failure(tmp_path, capsys):
         (["--max-step", "inf"], "argument --max-step: must be a positive number"),
         (["--position-tolerance", "nan"], "argument --position-tolerance: must be a positive"),
         (["--orientation-tolerance", "-1"], "argument --orientation-tolerance: must be a posit"),
-        (["--ik-samples", "0"], "argument --ik-samples: must be a whole number >= 1, got '0'"),
+        (["--ik-samples", "-1"], "argument --ik-samples: must be a whole number >= 0, got '-1'"),
+        (["--ik-samples", "5000"], r"--ik-samples: ik_samples must be an integer in [0, 1000]"),
+        (["--position-tolerance", "1e-300"], "position_tolerance must be at least 1e-10 m"),
+        (["--dt", "1e-9"], "dt (--dt) must be at least 0.0001 s"),
         (["--seed", "-1"], "argument --seed: must be a whole number >= 0, got '-1'"),
         (["--seed", "1.5"], "argument --seed: must be a whole number >= 0"),
         (["--solver", "nosuch"], "--solver: unknown QP solver 'nosuch'; valid choices: "),
@@ -291,3 +294,78 @@ def test_a_negative_clearance_is_refused_with_or_without_obstacles(tmp_path, cap
         code, _, err = run([*argv, "--out", str(tmp_path / "out")], capsys)
         assert code == 2 and "--clearance: must be a number >= 0" in err
         assert not (tmp_path / "out").exists()  # refused before planning
+
+
+# --- the edges: bounds, negative values, model files, interruptions ---------------------------
+
+
+def test_ik_samples_zero_is_taken_as_the_api_takes_it(tmp_path, capsys):
+    argv = [*SCARA, "--goal", REACHABLE, "--method", "qp", "--ik-samples", "0"]
+    code, _, err = run([*argv, "--out", str(tmp_path / "out")], capsys)
+    assert code == 0, err
+
+
+def test_a_trajectory_sampled_too_finely_is_refused_before_any_file(tmp_path, capsys):
+    out = tmp_path / "out"
+    argv = [*SCARA, "--goal", REACHABLE, "--method", "qp", "--velocity-scale", "1e-6"]
+    code, _, err = run([*argv, "--dt", "1e-4", "--out", str(out)], capsys)
+    line = err.strip().splitlines()[-1]  # after the planning and timing stages
+    assert code == 2 and "Traceback" not in err, err
+    assert "dt (--dt) = 0.0001 s would sample qp's" in line and "at most 1000000" in line
+    assert not [p for p in out.rglob("*") if p.is_file()]  # nothing written
+
+
+@pytest.mark.parametrize("start", ["-inf,0,0.1,0", "-nan,0,0.1,0", "-Infinity,0,0.1,0"])
+def test_a_start_beginning_with_minus_inf_or_nan_is_refused_by_its_own_parser(
+    tmp_path, capsys, start
+):
+    argv = ["plan", "--robot", "scara", "--start", start, "--goal", REACHABLE]
+    line = one_line_error([*argv, "--out", str(tmp_path / "out")], capsys)
+    assert "--start" in line and "expected one argument" not in line
+
+
+def test_model_files_by_case_directory_and_end_effector(tmp_path, capsys):
+    from sclerp_qp import robots
+
+    upper = tmp_path / "arm.XML"
+    upper.write_text(robots.scara().to_mjcf())
+    argv = ["plan", "--start", "0,0,0.1,0", "--goal", REACHABLE, "--method", "qp"]
+    code, _, err = run(
+        [*argv, "--robot", str(upper), "--ee", "ee", "--out", str(tmp_path / "a")], capsys
+    )
+    assert code == 0, err
+    (tmp_path / "x.xml").mkdir()
+    line = one_line_error([*argv, "--robot", str(tmp_path / "x.xml"), "--ee", "ee"], capsys)
+    assert "x.xml' is a directory, not a file" in line
+    line = one_line_error([*argv, "--robot", str(upper), "--ee", "hand"], capsys)
+    assert "unknown end-effector site or body 'hand'" in line and "elbow_link" in line
+
+
+def test_a_model_without_speed_limits_records_the_defaults_in_the_summary(tmp_path, capsys):
+    from sclerp_qp import robots
+
+    text = robots.scara().to_mjcf()
+    plain = "\n".join(ln for ln in text.splitlines() if "velocity_limit/" not in ln)
+    model = tmp_path / "arm.xml"
+    model.write_text(plain)
+    argv = ["plan", "--robot", str(model), "--ee", "ee", "--start", "0,0,0.1,0"]
+    with pytest.warns(UserWarning, match="no speed limit for shoulder, elbow, quill, wrist"):
+        code, _, err = run(
+            [*argv, "--goal", REACHABLE, "--method", "qp", "--out", str(tmp_path / "o")], capsys
+        )
+    assert code == 0, err
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["assumed_limits"]["velocity"] == {
+        "shoulder": pytest.approx(np.pi),
+        "elbow": pytest.approx(np.pi),
+        "quill": 0.5,
+        "wrist": pytest.approx(np.pi),
+    }
+    assert summary["assumed_limits"]["acceleration"] == {}
+
+
+def test_an_interrupted_stage_says_so(capsys):
+    with pytest.raises(KeyboardInterrupt), stage("planning"):
+        raise KeyboardInterrupt
+    err = capsys.readouterr().err
+    assert "interrupted after" in err and "done in" not in err

@@ -20,6 +20,7 @@ from sclerp_qp.apps.output import (
     pose_columns,
     prepare_out_dir,
     read_csv,
+    read_previous,
     read_timed_csv,
     timed_columns,
     write_csv,
@@ -193,3 +194,20 @@ def test_a_move_timed_through_warns_only_for_its_own_rows(arm):
     assert first.warning == ""
     assert "e1 reaches -0.4 at row 11" in second.warning
     assert "e1" in first.trajectory.warning  # the whole trajectory says so too
+
+
+def test_an_earlier_runs_files_go_with_its_summary_before_the_first_file(tmp_path):
+    out = tmp_path / "out"
+    (out / "qp").mkdir(parents=True)
+    names = ["qp/goal1.csv", "qp/goal2.csv", "qp/goal2_timed.csv"]
+    for name in names:
+        (out / name).write_text("earlier run")
+    (out / "qp" / "goal9.csv").write_text("no summary lists it")
+    summary = {"generator": GENERATOR, "files": names, "moves": []}
+    (out / "summary.json").write_text(json.dumps(summary))
+    previous = read_previous(out)
+    # A rerun interrupted now leaves no old goal2_timed.csv beside its new goal2.csv.
+    assert not (out / "summary.json").exists()
+    assert not any((out / name).exists() for name in names)
+    assert (out / "qp" / "goal9.csv").read_text() == "no summary lists it"
+    assert previous.listed == frozenset(names)
