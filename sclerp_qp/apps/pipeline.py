@@ -214,7 +214,7 @@ def write_outputs(
             files,
             previous,
             **(summary or {}),
-            assumed_limits=assumed_limits_entry(robot),
+            **assumed_limits_entry(robot),
             timing=timing.summary(timed),
             render_note=note,
         )
@@ -222,18 +222,20 @@ def write_outputs(
     return Outputs(out_dir, summaries, timed, tuple(files), note)
 
 
-def assumed_limits_entry(robot) -> dict[str, dict[str, float]] | None:
-    """The ``assumed_limits`` entry of ``summary.json``: the joints whose model gave no speed
-    (``velocity``) or acceleration limit, and the default each took; None when there are none."""
+def assumed_limits_entry(robot) -> dict[str, dict[str, dict[str, float]]]:
+    """The ``assumed_limits`` entry of ``summary.json`` when the robot's model gave some joints
+    no speed (``velocity``) or acceleration limit: the default each took; else nothing."""
     assumed = getattr(robot, "assumed_limits", None)
     if not assumed or not (assumed.velocity or assumed.acceleration):
-        return None
+        return {}
     index = {name: i for i, name in enumerate(robot.names)}
     return {
-        "velocity": {j: float(robot.velocity_limits[index[j]]) for j in assumed.velocity},
-        "acceleration": {
-            j: float(robot.acceleration_limits[index[j]]) for j in assumed.acceleration
-        },
+        "assumed_limits": {
+            "velocity": {j: float(robot.velocity_limits[index[j]]) for j in assumed.velocity},
+            "acceleration": {
+                j: float(robot.acceleration_limits[index[j]]) for j in assumed.acceleration
+            },
+        }
     }
 
 
