@@ -160,9 +160,7 @@ def _options(obstacles: object, clearance: float | None, options: dict) -> PlanO
 
 
 def _start_options(opts: PlanOptions) -> dict:
-    return {
-        name: getattr(opts, name) for name in PlanOptions.__dataclass_fields__ if name != "progress"
-    }
+    return {name: getattr(opts, name) for name in PlanOptions.__dataclass_fields__}
 
 
 def _waypoint_steps(robot, max_waypoint_step: float | None) -> NDArray:
