@@ -50,6 +50,9 @@ BLOCKING_DISTANCE = SAFETY_MARGIN + 3e-3
 """A path that stops short of the goal within ``clearance + BLOCKING_DISTANCE`` (m) of an
 obstacle is blocked by it."""
 
+WATCH_DISTANCE = 0.1
+"""Pairs farther apart than this (m) give no row (unless the clearance asks for more)."""
+
 _FAR = 1e3
 _PROBE = "sclerp_qp_probe"
 
@@ -118,7 +121,7 @@ class ObstacleAvoidance:
         clearance: float = 0.01,
         gain: float = 0.5,
         safety: float = SAFETY_MARGIN,
-        margin: float = 0.1,
+        margin: float | None = None,
         self_collision: bool = True,
     ) -> None:
         """Build the planning model and the geom pairs.
@@ -130,7 +133,8 @@ class ObstacleAvoidance:
             clearance: The distance to keep (m), >= 0.
             gain: Gap fraction per step, in (0, 1].
             safety: Extra distance the rows keep (m), >= 0.
-            margin: Distance (m) beyond which a pair is ignored; more than ``clearance``.
+            margin: Distance (m) beyond which a pair is ignored, more than ``clearance + safety``;
+                None: :data:`WATCH_DISTANCE`, or ``clearance + safety`` + 5 cm if that is more.
             self_collision: Also keep non-adjacent robot links ``clearance`` apart.
 
         Raises:
@@ -148,6 +152,8 @@ class ObstacleAvoidance:
             raise InvalidInputError(f"gain must be in (0, 1], got {gain!r}")
         if not (math.isfinite(safety) and safety >= 0.0):
             raise InvalidInputError(f"safety must be >= 0 (m), got {safety!r}")
+        if margin is None:
+            margin = max(WATCH_DISTANCE, clearance + safety + 0.05)
         if not (math.isfinite(margin) and margin > clearance + safety):
             raise InvalidInputError(
                 f"margin must exceed clearance + safety = {clearance + safety}, got {margin!r}"

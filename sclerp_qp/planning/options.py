@@ -31,6 +31,12 @@ MAX_IK_SAMPLES = 1000
 calls a goal unreachable (1000 samples: ~10 000 starts, about a minute on a Baxter goal out of
 reach)."""
 
+MAX_CLEARANCE = 1000.0
+"""The largest ``clearance`` (m): distances between geoms are measured up to 1 km (the cap of
+``mj_geomDistance`` in :mod:`sclerp_qp.ik.collision`), so a larger clearance could not be
+checked. (A scene allows less: a clearance the start's own links or obstacles are closer than
+ends the plan ``blocked`` or ``stuck``, a status, not an error.)"""
+
 MAX_ITERATIONS = 100_000
 """The most ``max_iterations``: ``pinv`` keeps a row per iteration, so a budget far beyond what a
 plan needs is memory taken for rows that go nowhere."""
@@ -100,7 +106,7 @@ class PlanOptions:
             and names of static geoms of the robot's model (``"scene"`` for all of them); ``qp``
             keeps every robot geom ``clearance`` from each (and non-adjacent links from each
             other), and the result reports the clearance of every method's path.
-        clearance: The distance (m) to keep from the obstacles, >= 0.
+        clearance: The distance (m) to keep from the obstacles, 0 to :data:`MAX_CLEARANCE`.
     """
 
     position_tolerance: float = 1e-4
@@ -151,8 +157,10 @@ class PlanOptions:
                 )
         check_solver(self.solver)
         get_schedule(self.schedule)
-        if not (check_real(self.clearance, "clearance") >= 0.0):
-            raise InvalidInputError(f"clearance must be >= 0 (m), got {shown(self.clearance)}")
+        if not (0.0 <= check_real(self.clearance, "clearance") <= MAX_CLEARANCE):
+            raise InvalidInputError(
+                f"clearance must be in [0, {MAX_CLEARANCE:g}] (m), got {shown(self.clearance)}"
+            )
         check_obstacles(self.obstacles)
         names = [r.value for r in Repair if r is not Repair.NONE]
         if isinstance(self.repairs, str) or not isinstance(self.repairs, (tuple, list)):

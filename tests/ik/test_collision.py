@@ -103,8 +103,10 @@ def test_bad_obstacle_option_raises(arm):
         sq.plan(arm, Q_START, T, obstacles=[sq.Sphere((1, 1, 1), 0.1), {"r": 1}])
     with pytest.raises(InvalidObstacleError, match="two obstacles are named 'a'"):
         sq.plan(arm, Q_START, T, obstacles=[sq.Sphere((1, 1, 1), 0.1, "a")] * 2)
-    with pytest.raises(InvalidInputError, match="clearance must be >= 0"):
+    with pytest.raises(InvalidInputError, match=r"clearance must be in \[0, 1000\] \(m\)"):
         sq.plan(arm, Q_START, T, obstacles=[sq.Sphere((1, 1, 1), 0.1)], clearance=-0.01)
+    with pytest.raises(InvalidInputError, match=r"clearance must be in \[0, 1000\] \(m\)"):
+        sq.plan(arm, Q_START, T, obstacles=[sq.Sphere((1, 1, 1), 0.1)], clearance=2000.0)
 
 
 def test_unknown_scene_geom_lists_the_static_geoms(scene_robot):
@@ -305,3 +307,29 @@ def test_example_writes_its_figures(tmp_path):
     plans = runpy.run_path(str(path), run_name="example")["main"](str(tmp_path))
     assert plans["qp, avoiding"].success and plans["qp, no ball"].min_clearance is None
     assert (tmp_path / "paths.png").is_file() and (tmp_path / "clearance.png").is_file()
+
+
+@pytest.mark.parametrize("clearance", [0.0, 0.1, 0.5])
+def test_the_watched_distance_follows_the_clearance(clearance):
+    """A pair gets a row once it is within the margin, which must exceed clearance + safety:
+    a pair first seen inside the kept distance could not be kept out of it. The margin is the
+    default watch distance or clearance + safety + 5 cm, so any clearance is accepted."""
+    baxter = robots.baxter()
+    q = np.array([0.3, -0.5, 0.2, 1.2, 0.1, 0.4, 0.0])
+    ball = sq.Sphere(baxter.fk(q)[:3, 3] + [0.0, 0.0, 0.25], 0.05)
+    avoid = ObstacleAvoidance(baxter, [ball], clearance=clearance, self_collision=False)
+    assert avoid.margin >= clearance + SAFETY_MARGIN + 0.05 - 1e-12 and avoid.margin >= 0.1
+    near = [d.distance for d in avoid.distances(q) if d.distance < avoid.margin]
+    _, h = avoid(q)
+    assert len(h) == len(near)  # every pair within the margin, and only those, has a row
+    keep = clearance + SAFETY_MARGIN
+    expected = sorted(0.5 * (d - keep) if d >= 0.0 else 0.0 for d in near)
+    np.testing.assert_allclose(sorted(h), expected, atol=1e-12)
+
+
+def test_a_clearance_of_a_tenth_plans():
+    baxter = robots.baxter()
+    q = np.array([0.3, -0.5, 0.2, 1.2, 0.1, 0.4, 0.0])
+    far = sq.Sphere((1.0, -0.8, 1.0), 0.05)
+    res = sq.plan(baxter, q, baxter.fk(q + 0.05), obstacles=[far], clearance=0.1)
+    assert res.success and res.min_clearance >= 0.1
