@@ -320,8 +320,9 @@ def _result(
     clear = None if avoid is None else avoid.path_clearance(q)
     reached = m.reached(opts.position_tolerance, opts.orientation_tolerance)
     blocked = None if clear is None else blocked_message(clear, opts.clearance, reached)
-    if blocked is None and avoid is not None and not reached:
-        blocked = _goal_inside(avoid, T_goal, opts.clearance)
+    inside = None if avoid is None else _goal_inside(avoid, T_goal, opts.clearance)
+    if inside is not None and (blocked is not None or not reached):
+        blocked = _joined(inside, blocked or "")  # the goal first, also where a path got there
     if blocked is not None:
         status, note = Status.BLOCKED, _joined(blocked, note)
     success = status is Status.REACHED and m.max_joint_step <= opts.max_step + 1e-12

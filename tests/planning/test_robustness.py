@@ -261,3 +261,12 @@ def test_the_smallest_tolerances_are_met_by_forward_kinematics(baxter):
     assert res.success
     reached = baxter.fk(res.q[-1])
     assert np.linalg.norm(reached[:3, 3] - T[:3, 3]) <= 1e-10
+
+
+def test_a_path_that_reaches_a_goal_inside_an_obstacle_says_the_goal_is_inside(baxter):
+    T = baxter.fk(Q_L)
+    ball = sq.Sphere(center=T[:3, 3], radius=0.05)
+    res = sq.plan(baxter, np.zeros(7), T, obstacles=[ball], method="pinv")  # through the ball
+    assert res.status is sq.Status.BLOCKED and not res.success
+    assert res.message.startswith("obstacle 'obstacle0' blocks the goal: the goal position itself")
+    assert "blocks the path: from row" in res.message  # and where the path went into it
