@@ -64,12 +64,13 @@ def check_positive(x: object, name: str, unit: str = "") -> float:
     return value
 
 
-def check_fraction(x: object, name: str, what: str = "") -> float:
-    """``x`` as a finite float in (0, 1] (see :func:`check_real`), e.g. a share of a limit;
-    ``what`` says of what, in the message."""
+def check_fraction(x: object, name: str, what: str = "", smallest: float = 0.0) -> float:
+    """``x`` as a finite float in (0, 1] (see :func:`check_real`), e.g. a share of a limit, and
+    at least ``smallest``; ``what`` says of what, in the message."""
     value = _finite(x)
-    if value is None or not 0.0 < value <= 1.0:
-        raise InvalidInputError(f"{name} must be in (0, 1]{what}, got {shown(x)}")
+    if value is None or not (0.0 < value <= 1.0 and value >= smallest):
+        valid = "(0, 1]" if smallest <= 0.0 else f"[{smallest:g}, 1]"
+        raise InvalidInputError(f"{name} must be in {valid}{what}, got {shown(x)}")
     return value
 
 

@@ -9,11 +9,11 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from .._checks import check_fraction, check_positive
+from .._checks import check_positive
 from ..errors import InvalidInputError
 from ..planning.result import PlanResult
 from ..timing import Trajectory, time_parameterize
-from ..timing.parameterize import limit_warning
+from ..timing.parameterize import check_scale, limit_warning
 from ..timing.trajectory import MAX_SAMPLES
 
 
@@ -135,9 +135,7 @@ def check_timing_options(dt: float, velocity_scale: float, acceleration_scale: f
             f"got {step:g}"
         )
     for name, value in (("velocity", velocity_scale), ("acceleration", acceleration_scale)):
-        check_fraction(
-            value, f"{name}_scale (--{name}-scale)", f" (a fraction of the {name} limits)"
-        )
+        check_scale(value, f"{name}_scale (--{name}-scale)", name)
 
 
 def check_samples(timed: Mapping[str, Sequence[TimedMove]], dt: float) -> None:

@@ -62,6 +62,10 @@ MAX_ROW = 1e6
 """The largest joint value (rad or m) a timed row may hold: no arm's limits reach it (a robot's
 lie within ±1e4), and beyond it the path's length overflows toppra's arithmetic."""
 
+MIN_SCALE = 1e-6
+"""The smallest ``velocity_scale`` and ``acceleration_scale``: a millionth of the limits (a
+subnormal scale, ~1e-313, leaves toppra no speed to work with)."""
+
 TIMED_ROBOT = ("n", "names", "lower", "upper", "velocity_limits", "acceleration_limits")
 """What :func:`time_parameterize` needs of a robot."""
 
@@ -114,10 +118,8 @@ def time_parameterize(
     """
     t_start = time.perf_counter()
     check_kinematic(robot, TIMED_ROBOT, "time a path")
-    vs = check_fraction(velocity_scale, "velocity_scale", " (a fraction of the velocity limits)")
-    acs = check_fraction(
-        acceleration_scale, "acceleration_scale", " (a fraction of the acceleration limits)"
-    )
+    vs = check_scale(velocity_scale, "velocity_scale", "velocity")
+    acs = check_scale(acceleration_scale, "acceleration_scale", "acceleration")
     path_tolerance = check_positive(path_tolerance, "path_tolerance", " (rad or m)")
     intervals = check_int(intervals, "intervals", minimum=2, maximum=MAX_INTERVALS)
     rows = joint_rows(robot, path)
@@ -194,6 +196,15 @@ def time_parameterize(
         warning=warning,
         profile=whole,
     )
+
+
+def check_scale(value: object, name: str, limits: str) -> float:
+    """A velocity or acceleration scale: a number in [:data:`MIN_SCALE`, 1].
+
+    Raises:
+        InvalidInputError: Naming ``name`` (e.g. ``"velocity_scale (--velocity-scale)"``).
+    """
+    return check_fraction(value, name, f" (a fraction of the {limits} limits)", MIN_SCALE)
 
 
 def bang_bang_time(

@@ -323,11 +323,11 @@ PLAN = ["plan", "--robot", "scara", "--start", "0,0,0.1,0"]
         (["door", "--method", "rrt"], "argument --method: invalid choice: 'rrt'"),
         (
             ["door", "--velocity-scale", "1.5"],
-            "velocity_scale (--velocity-scale) must be in (0, 1]",
+            "velocity_scale (--velocity-scale) must be in [1e-06, 1]",
         ),
         (
             [*PLAN, "--goal", "0.5,0,0.3,1,0,0,0", "--acceleration-scale", "0"],
-            "acceleration_scale (--acceleration-scale) must be in (0, 1]",
+            "acceleration_scale (--acceleration-scale) must be in [1e-06, 1]",
         ),
         (["door", "--dt", "-0.01"], "dt (--dt) must be a positive number of seconds"),
         (["plan", "--robot", "scara"], "the following arguments are required: --start, --goal"),

@@ -101,7 +101,7 @@ def test_a_render_step_adds_its_files_or_a_note(planned, tmp_path):
     ("field", "value", "message"),
     [
         ("dt", 0.0, "dt (--dt) must be a positive number of seconds"),
-        ("velocity_scale", 1.5, "velocity_scale (--velocity-scale) must be in (0, 1]"),
+        ("velocity_scale", 1.5, "velocity_scale (--velocity-scale) must be in [1e-06, 1]"),
         ("acceleration_scale", float("nan"), "acceleration_scale (--acceleration-scale)"),
     ],
 )

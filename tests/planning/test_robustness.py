@@ -60,7 +60,7 @@ def test_velocity_limits_that_make_a_step_vanish_are_refused():
         _far_goal(0.6),
         [-2, -2],
         [2, 2],
-        velocity_limits=[1.0, 1e300],
+        velocity_limits=[1e-6, 1e6],  # the widest spread from_screws takes
     )
     with pytest.raises(sq.SclerpQPError, match=r"velocity_limits give joint 'j0' a step"):
         sq.plan(arm, [0.1, 0.1], arm.fk([0.5, 0.4]))

@@ -260,9 +260,9 @@ def test_a_motionless_path_takes_no_time():
 def test_bad_scales_are_refused(scale):
     robot = sq.robots.scara()
     rows = np.linspace(np.zeros(4), [0.5, 0.5, 0.1, 0.5], 5)
-    with pytest.raises(sq.SclerpQPError, match=r"velocity_scale must be in \(0, 1\]"):
+    with pytest.raises(sq.SclerpQPError, match=r"velocity_scale must be in \[1e-06, 1\]"):
         sq.time_parameterize(robot, rows, velocity_scale=scale)
-    with pytest.raises(sq.SclerpQPError, match=r"acceleration_scale must be in \(0, 1\]"):
+    with pytest.raises(sq.SclerpQPError, match=r"acceleration_scale must be in \[1e-06, 1\]"):
         sq.time_parameterize(robot, rows, acceleration_scale=scale)
 
 
@@ -324,10 +324,11 @@ HUGE = 10**400
         ({"intervals": None}, r"intervals must be an integer in \[2, 20000\]"),
         ({"intervals": 2.5}, r"intervals must be an integer in \[2, 20000\], got 2\.5"),
         ({"intervals": 10**7}, r"intervals must be an integer in \[2, 20000\]"),
-        ({"velocity_scale": "0.5"}, r"velocity_scale must be in \(0, 1\]"),
-        ({"velocity_scale": True}, r"velocity_scale must be in \(0, 1\]"),
-        ({"velocity_scale": HUGE}, r"velocity_scale must be in \(0, 1\]"),
-        ({"acceleration_scale": HUGE}, r"acceleration_scale must be in \(0, 1\]"),
+        ({"velocity_scale": "0.5"}, r"velocity_scale must be in \[1e-06, 1\]"),
+        ({"velocity_scale": True}, r"velocity_scale must be in \[1e-06, 1\]"),
+        ({"velocity_scale": HUGE}, r"velocity_scale must be in \[1e-06, 1\]"),
+        ({"acceleration_scale": HUGE}, r"acceleration_scale must be in \[1e-06, 1\]"),
+        ({"velocity_scale": 2.2e-313}, r"velocity_scale must be in \[1e-06, 1\]"),  # subnormal
     ],
 )
 def test_bad_arguments_are_refused_by_name(kwargs, message):
