@@ -14,7 +14,8 @@ import numpy as np
 import sclerp_qp
 from sclerp_qp import robots
 from sclerp_qp.apps import output
-from sclerp_qp.apps.door import default_scene, hinge_task
+from sclerp_qp.apps.door import hinge_task
+from sclerp_qp.apps.door_scene import default_scene
 
 
 def main(out_dir: str = "out/examples/door_opening") -> dict:

@@ -27,7 +27,8 @@ from matplotlib.figure import Figure
 
 import sclerp_qp as sq
 from sclerp_qp.apps import output
-from sclerp_qp.apps.door import default_scene, hinge_task
+from sclerp_qp.apps.door import hinge_task
+from sclerp_qp.apps.door_scene import default_scene
 
 SHOULDER_STEP = 0.005
 """rad a row for s0 and s1."""

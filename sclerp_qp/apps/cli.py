@@ -43,7 +43,8 @@ def _note(message: str) -> None:
 
 
 def _door(args: argparse.Namespace) -> int:
-    from .door import SEED_DOOR_ANGLE, default_scene, door_qpos, hinge_task, run_door, seed_task
+    from .door import SEED_DOOR_ANGLE, hinge_task, run_door, seed_task
+    from .door_scene import default_scene, door_qpos
 
     if args.door_angle is not None and args.task != "hinge":
         raise InvalidInputError("--door-angle applies to --task hinge (the seed's angle is fixed)")

@@ -9,8 +9,8 @@ and its position lies on no circle about a hinge through the handle, so no real 
 :func:`hinge_task` reads the door of ``scenes/baxter_door.xml`` instead: the goals are the
 handle's pose after the knob turns and after the leaf turns by ``door_angle`` about its vertical
 hinge, so the hand turns with the door and the ``open`` move's screw is a pure rotation about the
-hinge axis. :class:`DoorScene` plays a path back in that scene with the leaf and knob angles fitted
-to each row and measures how far the hand is from the handle.
+hinge axis. :class:`~sclerp_qp.apps.door_scene.DoorScene` plays a path back in that scene with
+the leaf and knob angles fitted to each row and measures how far the hand is from the handle.
 """
 
 from __future__ import annotations
@@ -27,14 +27,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InvalidInputError, UnknownChoiceError
-from ..geometry.so3 import rotation_angle
 from ..planning.result import PlanResult
 from ..robot import bundled as robots
 from ..robot.bundled import BAXTER
+from .door_scene import DoorScene, HandleGap, default_scene, door_qpos, pose
 from .output import MoveSummary, format_table, prepare_out_dir
 from .pipeline import RenderStep, TimingOptions, describe_goals, plan_methods, write_outputs
 from .render import GIF_FRAME_SECONDS, render_motion, scene_model
-from .scenes import scene_path
 from .timed import TimedMove, timeline
 
 L_REACH = BAXTER.reach
@@ -51,10 +50,6 @@ robot (-y): it turns the hand by -90 degrees about its approach axis (y), to the
 MOVES = ("approach", "twist", "open")
 TASKS = ("seed", "hinge")
 METHODS = ("pinv", "qp")
-
-HINGE_JOINT = "door_hinge"
-KNOB_JOINT = "knob_hinge"
-HANDLE_SITE = "handle"
 
 
 class Move(NamedTuple):
@@ -93,18 +88,11 @@ class DoorTask:
         return tuple(m.T_goal for m in self.moves)
 
 
-def _pose(R: NDArray, p: Sequence[float]) -> NDArray[np.float64]:
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = p
-    return T
-
-
 def home_pose() -> NDArray[np.float64]:
     """The seed's ``gst0``: R = Rz(-pi/4), p = (L c, L c, l1 - l4 - l6) with c = cos(pi/4)."""
     c = math.cos(math.pi / 4)
     R = np.array([[c, c, 0.0], [-c, c, 0.0], [0.0, 0.0, 1.0]])
-    return _pose(R, (L_REACH * c, L_REACH * c, HAND_HEIGHT))
+    return pose(R, (L_REACH * c, L_REACH * c, HAND_HEIGHT))
 
 
 def seed_task() -> DoorTask:
@@ -120,156 +108,11 @@ def seed_task() -> DoorTask:
     return DoorTask(
         name="seed",
         moves=(
-            Move("approach", _pose(np.eye(3), p_handle)),
-            Move("twist", _pose(R_twist, p_handle)),
-            Move("open", _pose(R_twist, p_open)),
+            Move("approach", pose(np.eye(3), p_handle)),
+            Move("twist", pose(R_twist, p_handle)),
+            Move("open", pose(R_twist, p_open)),
         ),
     )
-
-
-def _angle_about(axis: NDArray, R: NDArray) -> float:
-    """The angle of the rotation about ``axis`` closest to ``R`` (max trace of Rot^T R)."""
-    axial = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    return math.atan2(float(axis @ axial), float(np.trace(R) - axis @ R @ axis))
-
-
-class HandleGap(NamedTuple):
-    """How far the hand is from the handle along a move, the door fitted to each row.
-
-    Attributes:
-        position: The largest hand-to-handle distance (m).
-        orientation: The largest angle between the hand's and the handle's frames (rad).
-        row: The row of the largest distance.
-        door_angle: The fitted leaf angle at the last row (rad).
-        knob_angle: The fitted knob turn at the last row (rad).
-    """
-
-    position: float
-    orientation: float
-    row: int
-    door_angle: float
-    knob_angle: float
-
-
-class DoorScene:
-    """``scenes/baxter_door.xml``: the arm, a door leaf on a vertical hinge, a knob and its handle.
-
-    Args:
-        path: The MJCF file.
-        arm_joints: The arm's joint names, in the planner's joint order.
-        ee_site: The arm's end-effector site.
-
-    Attributes:
-        hinge_axis: Unit direction of the leaf's hinge in the world frame.
-        hinge_point: A point of the hinge axis (world frame, m).
-        T_handle: The handle's pose ``T_world_handle`` with the door closed and the knob at rest.
-    """
-
-    def __init__(self, path: str | Path, arm_joints: Sequence[str], ee_site: str) -> None:
-        self.path = Path(path)
-        self.model = mujoco.MjModel.from_xml_path(str(self.path))
-        self.data = mujoco.MjData(self.model)
-        self._arm_adr = np.array([self._qpos_adr(j) for j in arm_joints])
-        self._ee = self._id(mujoco.mjtObj.mjOBJ_SITE, ee_site, "site")
-        self.ee_site = ee_site
-        self._handle = self._id(mujoco.mjtObj.mjOBJ_SITE, HANDLE_SITE, "site")
-        self._hinge = self._id(mujoco.mjtObj.mjOBJ_JOINT, HINGE_JOINT, "joint")
-        self._knob = self._id(mujoco.mjtObj.mjOBJ_JOINT, KNOB_JOINT, "joint")
-        self._set(np.zeros(len(self._arm_adr)), 0.0, 0.0)
-        self.hinge_axis = self.data.xaxis[self._hinge].copy()
-        self.hinge_point = self.data.xanchor[self._hinge].copy()
-        self.T_handle = self._site_pose(self._handle)
-
-    def _id(self, kind: mujoco.mjtObj, name: str, what: str) -> int:
-        i = mujoco.mj_name2id(self.model, kind, name)
-        if i < 0:
-            names = [
-                mujoco.mj_id2name(self.model, kind, k) for k in range(_count(self.model, kind))
-            ]
-            raise UnknownChoiceError(f"{what} in {self.path.name}", name, [n for n in names if n])
-        return i
-
-    def _qpos_adr(self, joint: str) -> int:
-        return int(self.model.jnt_qposadr[self._id(mujoco.mjtObj.mjOBJ_JOINT, joint, "joint")])
-
-    def _site_pose(self, site: int) -> NDArray[np.float64]:
-        return _pose(self.data.site_xmat[site].reshape(3, 3), self.data.site_xpos[site])
-
-    def _set(self, q_arm: NDArray, door_angle: float, knob_angle: float) -> None:
-        """Set the arm, leaf and knob and run MuJoCo's forward kinematics."""
-        self.data.qpos[:] = self.model.qpos0
-        self.data.qpos[self._arm_adr] = q_arm
-        self.data.qpos[self.model.jnt_qposadr[self._hinge]] = door_angle
-        self.data.qpos[self.model.jnt_qposadr[self._knob]] = knob_angle
-        mujoco.mj_kinematics(self.model, self.data)
-
-    @property
-    def door_range(self) -> tuple[float, float] | None:
-        """The hinge joint's range (rad), or None if it is unlimited."""
-        if not self.model.jnt_limited[self._hinge]:
-            return None
-        lo, hi = self.model.jnt_range[self._hinge]
-        return float(lo), float(hi)
-
-    def handle_pose(self, door_angle: float, knob_angle: float) -> NDArray[np.float64]:
-        """``T_world_handle`` with ``door_hinge`` at ``door_angle`` and ``knob_hinge`` at
-        ``knob_angle`` (rad), by MuJoCo's forward kinematics."""
-        self._set(np.zeros(len(self._arm_adr)), door_angle, knob_angle)
-        return self._site_pose(self._handle)
-
-    def qpos(self, q_arm: NDArray, door_angle: float, knob_angle: float) -> NDArray[np.float64]:
-        """The scene's full ``qpos`` for an arm configuration and a door state."""
-        self._set(q_arm, door_angle, knob_angle)
-        return self.data.qpos.copy()
-
-    def hand_pose(self, q_arm: NDArray) -> NDArray[np.float64]:
-        """``T_world_ee`` of the scene's arm at ``q_arm`` (MuJoCo forward kinematics)."""
-        self._set(q_arm, 0.0, 0.0)
-        return self._site_pose(self._ee)
-
-    def fit_door(self, T_world_ee: NDArray) -> tuple[float, float]:
-        """The leaf and knob angles that bring the handle closest to the hand at ``T_world_ee``.
-
-        The leaf angle puts the handle on the hinge circle nearest the hand's position: with
-        ``r0`` and ``r`` the components of ``p_handle - c`` and ``p_ee - c`` normal to the hinge
-        axis ``a`` (c on the axis), ``phi = atan2(a . (r0 x r), r0 . r)``. The knob turn about the
-        knob axis ``k`` is then the one whose rotation is closest to ``R_ee R_handle^T`` (largest
-        trace of ``Rot(k, kappa)^T R_ee R_handle^T``).
-
-        Returns:
-            ``(door_angle, knob_angle)`` (rad).
-        """
-        a, c = self.hinge_axis, self.hinge_point
-        r0 = self.T_handle[:3, 3] - c
-        r = T_world_ee[:3, 3] - c
-        r0, r = r0 - (r0 @ a) * a, r - (r @ a) * a
-        door = math.atan2(float(a @ np.cross(r0, r)), float(r0 @ r))
-        T0 = self.handle_pose(door, 0.0)
-        k = self.data.xaxis[self._knob]
-        knob = _angle_about(k, T_world_ee[:3, :3] @ T0[:3, :3].T)
-        return door, knob
-
-    def handle_gap(self, q: NDArray) -> HandleGap:
-        """Play the rows ``q`` (N, n) in the scene, fit the door to each, return the worst gap."""
-        gaps, angles = [], []
-        for q_row in np.atleast_2d(q):
-            T_ee = self.hand_pose(q_row)
-            door, knob = self.fit_door(T_ee)
-            T_h = self.handle_pose(door, knob)
-            gaps.append(
-                (
-                    float(np.linalg.norm(T_ee[:3, 3] - T_h[:3, 3])),
-                    float(rotation_angle(T_ee[:3, :3].T @ T_h[:3, :3])),
-                )
-            )
-            angles.append((door, knob))
-        g = np.array(gaps)
-        worst = int(np.argmax(g[:, 0]))
-        return HandleGap(float(g[:, 0].max()), float(g[:, 1].max()), worst, *angles[-1])
-
-
-def _count(model: mujoco.MjModel, kind: mujoco.mjtObj) -> int:
-    return {mujoco.mjtObj.mjOBJ_SITE: model.nsite, mujoco.mjtObj.mjOBJ_JOINT: model.njnt}[kind]
 
 
 def hinge_task(
@@ -357,12 +200,6 @@ class DoorReport:
     def table(self) -> str:
         """The results table: method x move, with the hand-to-handle gap."""
         return format_table(self.summaries, {k: g.position for k, g in self.gaps.items()})
-
-
-def default_scene(robot=None) -> DoorScene:
-    """``scenes/baxter_door.xml`` with the joints and end-effector site of ``robot`` (Baxter)."""
-    robot = robot or robots.baxter()
-    return DoorScene(scene_path("baxter_door.xml"), robot.names, robot.ee_site)
 
 
 def run_door(
@@ -483,20 +320,6 @@ def run_door(
     )
 
 
-def door_playback(scene: DoorScene, task: DoorTask, plans: Sequence[PlanResult]) -> NDArray:
-    """The scene's ``qpos`` for every row of a planned door task, the door following the hand.
-
-    During ``approach`` the door stays closed; afterwards the leaf and knob angles are fitted to
-    each row (:meth:`DoorScene.fit_door`).
-    """
-    rows = []
-    for move, plan in zip(task.move_names, plans, strict=True):
-        for q in plan.q:
-            door, knob = (0.0, 0.0) if move == "approach" else scene.fit_door(scene.hand_pose(q))
-            rows.append(scene.qpos(q, door, knob))
-    return np.array(rows)
-
-
 def render_door(
     scene: DoorScene,
     task: DoorTask,
@@ -518,7 +341,8 @@ def render_door(
     spec = mujoco.MjSpec.from_file(str(scene.path))
     model = scene_model(spec, scene.ee_site, task.goals, translucent=("door_leaf",))
     for method, plans in results.items():
-        rows = door_playback(scene, task, plans)
+        moves = [m for m, p in zip(task.move_names, plans, strict=True) for _ in p.q]
+        rows = door_qpos(scene, moves, np.vstack([p.q for p in plans]))
         keys = [0, *(np.cumsum([p.rows for p in plans]) - 1).tolist()]
         if timed and method in timed:
             t, q, _, _, move, starts = timeline(timed[method], GIF_FRAME_SECONDS)
@@ -536,13 +360,3 @@ def render_door(
             continue
         files += render_motion(model, rows, keys, labels, out_dir / method)
     return files
-
-
-def door_qpos(scene: DoorScene, moves: Sequence[str], q: NDArray) -> NDArray[np.float64]:
-    """The scene's ``qpos`` for arm configurations ``q`` (m, 7), each in the named move: the
-    door closed during ``approach``, else fitted to the hand."""
-    rows = []
-    for move, row in zip(moves, q, strict=True):
-        door, knob = (0.0, 0.0) if move == "approach" else scene.fit_door(scene.hand_pose(row))
-        rows.append(scene.qpos(row, door, knob))
-    return np.array(rows)

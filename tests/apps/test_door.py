@@ -14,17 +14,16 @@ from sclerp_qp.apps import scenes
 from sclerp_qp.apps.door import (
     MOVES,
     SEED_DOOR_ANGLE,
-    DoorScene,
-    default_scene,
     get_task,
     hinge_task,
     home_pose,
-    rotation_angle,
     run_door,
     seed_task,
 )
+from sclerp_qp.apps.door_scene import DoorScene, default_scene
 from sclerp_qp.errors import InvalidInputError, UnknownChoiceError
 from sclerp_qp.geometry.screw import ScrewMotion
+from sclerp_qp.geometry.so3 import rotation_angle
 
 HANDLE_GAP_TARGET = 1e-3
 """The hinge task's qp path must keep the hand within 1 mm of the handle."""

@@ -17,7 +17,7 @@ import pytest
 from PIL import Image
 
 from sclerp_qp.apps import render
-from sclerp_qp.apps.door import default_scene
+from sclerp_qp.apps.door_scene import default_scene
 
 
 @pytest.fixture(scope="module")

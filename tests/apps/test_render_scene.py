@@ -6,7 +6,8 @@ import mujoco
 import numpy as np
 
 from sclerp_qp import robots
-from sclerp_qp.apps.door import default_scene, seed_task
+from sclerp_qp.apps.door import seed_task
+from sclerp_qp.apps.door_scene import default_scene
 from sclerp_qp.apps.render import BACKGROUND, scene_model
 from sclerp_qp.robot.obstacles import Sphere
 
