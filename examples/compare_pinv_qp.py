@@ -14,6 +14,7 @@ import sclerp_qp
 from sclerp_qp import robots
 from sclerp_qp.apps import output, plots
 from sclerp_qp.apps.door import seed_task
+from sclerp_qp.apps.folder import prepare_out_dir
 
 
 def main(out_dir: str = "out/examples/compare_pinv_qp") -> dict:
@@ -33,7 +34,7 @@ def main(out_dir: str = "out/examples/compare_pinv_qp") -> dict:
             f" ({', '.join(joints) or 'none'}), largest deviation from the screw"
             f" {1e3 * max(p.max_deviation_position for p in plans):.1f} mm"
         )
-    out = output.prepare_out_dir(out_dir)
+    out = prepare_out_dir(out_dir)
     summaries = output.write_paths(out, arm.names, task.move_names, results)
     fig = plots.comparison_figure(arm, results, task.move_names, "seed door task: pinv against qp")
     plots.save(fig, out / "comparison.png")

@@ -14,6 +14,7 @@ import numpy as np
 
 import sclerp_qp
 from sclerp_qp.apps import output
+from sclerp_qp.apps.folder import prepare_out_dir
 
 W1, W2, L1, L2, H1, H2 = 0.109, 0.082, 0.425, 0.392, 0.089, 0.095  # metres
 
@@ -41,7 +42,7 @@ def main(out_dir: str = "out/examples/custom_robot") -> dict:
     goals = [ARM.fk([0.8, -0.9, 1.4, -0.3, 0.9, 0.5]), ARM.fk([-0.5, -1.2, 1.0, 0.4, 1.2, -0.6])]
     moves = ("goal1", "goal2")
     results = {m: sclerp_qp.plan_sequence(ARM, q_start, goals, method=m) for m in ("pinv", "qp")}
-    out = output.prepare_out_dir(out_dir)
+    out = prepare_out_dir(out_dir)
     summaries = output.write_paths(out, ARM.names, moves, results)
     output.write_figures(out, ARM, moves, results, "UR5 from screws")
     output.write_summary(out, summaries, robot="UR5 (Modern Robotics, Example 4.5)")

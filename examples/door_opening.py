@@ -16,6 +16,7 @@ from sclerp_qp import robots
 from sclerp_qp.apps import output
 from sclerp_qp.apps.door import hinge_task
 from sclerp_qp.apps.door_scene import default_scene
+from sclerp_qp.apps.folder import prepare_out_dir
 
 
 def main(out_dir: str = "out/examples/door_opening") -> dict:
@@ -30,7 +31,7 @@ def main(out_dir: str = "out/examples/door_opening") -> dict:
             line += f", hand-to-handle {1e3 * scene.handle_gap(plan.q).position:.3f} mm"
         print(line)
 
-    out = output.prepare_out_dir(out_dir)
+    out = prepare_out_dir(out_dir)
     results = {"qp": plans}
     summaries = output.write_paths(out, arm.names, task.move_names, results)
     output.write_figures(out, arm, task.move_names, results, "hinged door")

@@ -29,6 +29,7 @@ import sclerp_qp as sq
 from sclerp_qp.apps import output
 from sclerp_qp.apps.door import hinge_task
 from sclerp_qp.apps.door_scene import default_scene
+from sclerp_qp.apps.folder import prepare_out_dir
 
 SHOULDER_STEP = 0.005
 """rad a row for s0 and s1."""
@@ -87,7 +88,7 @@ def main(out_dir: str = "out/examples/mink_tasks") -> dict:
             f"off the screws <= {max(p.max_deviation_position for p in plans) * 1e3:.2f} mm"
         )
 
-    out = output.prepare_out_dir(out_dir)
+    out = prepare_out_dir(out_dir)
     summaries = output.write_paths(out, arm.names, task.move_names, {"qp": results["limited"]})
     output.write_summary(out, summaries, task="hinge, shoulder slowed, elbow below a shelf")
     _figure(curves).savefig(Path(out) / "mink_tasks.png", dpi=120)

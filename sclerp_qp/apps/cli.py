@@ -93,7 +93,8 @@ def _door(args: argparse.Namespace) -> int:
 
 
 def _plan(args: argparse.Namespace) -> int:
-    from .output import format_table, prepare_out_dir
+    from .folder import prepare_out_dir
+    from .output import format_table
     from .pipeline import TimingOptions, describe_goals, plan_methods, write_outputs
     from .timed import timeline
 
@@ -159,7 +160,8 @@ def _plan(args: argparse.Namespace) -> int:
 
 def _path(args: argparse.Namespace) -> int:
     from ..planning.cartesian.planner import plan_path
-    from .output import format_table, prepare_out_dir
+    from .folder import prepare_out_dir
+    from .output import format_table
     from .path_outputs import MOVE, as_move, waypoint_summary
     from .pipeline import TimingOptions, describe_goals, write_outputs
     from .pose_file import read_poses

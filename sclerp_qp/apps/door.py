@@ -31,7 +31,8 @@ from ..planning.result import PlanResult
 from ..robot import bundled as robots
 from ..robot.bundled import BAXTER
 from .door_scene import DoorScene, HandleGap, default_scene, door_qpos, pose
-from .output import MoveSummary, format_table, prepare_out_dir
+from .folder import prepare_out_dir
+from .output import MoveSummary, format_table
 from .pipeline import RenderStep, TimingOptions, describe_goals, plan_methods, write_outputs
 from .render import GIF_FRAME_SECONDS, render_motion, scene_model
 from .timed import TimedMove, timeline
@@ -226,7 +227,7 @@ def run_door(
     each row) in the renders and in the hand-to-handle gap.
 
     Args:
-        out_dir: The output folder (see :func:`sclerp_qp.apps.output.prepare_out_dir`).
+        out_dir: The output folder (see :func:`sclerp_qp.apps.folder.prepare_out_dir`).
         methods: ``"pinv"`` and/or ``"qp"``.
         task: A :class:`DoorTask`, or ``"seed"`` / ``"hinge"``.
         render: Also write MuJoCo renders (skipped, with a note, where no OpenGL is available).

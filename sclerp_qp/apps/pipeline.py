@@ -7,8 +7,8 @@ the output folder of :mod:`sclerp_qp.apps.output` (CSVs, figures, timed CSVs, re
 ``summary.json`` last. Between the two a command may measure the plans (the door's
 hand-to-handle gap) and pass what it found to the summary.
 
-The folder is checked before any planning (:func:`~sclerp_qp.apps.output.prepare_out_dir`),
-and what an earlier run left is read (:func:`~sclerp_qp.apps.output.read_previous`) before the
+The folder is checked before any planning (:func:`~sclerp_qp.apps.folder.prepare_out_dir`),
+and what an earlier run left is read (:func:`~sclerp_qp.apps.folder.read_previous`) before the
 first file is written.
 """
 
@@ -25,9 +25,9 @@ from numpy.typing import NDArray
 
 from ..planning.planner import plan_sequence
 from ..planning.result import PlanResult
+from .folder import read_previous
 from .output import (
     MoveSummary,
-    read_previous,
     write_figures,
     write_paths,
     write_summary,
@@ -176,7 +176,7 @@ def write_outputs(
     """Time the planned moves and write the output folder, ``summary.json`` last.
 
     Args:
-        out_dir: A folder :func:`~sclerp_qp.apps.output.prepare_out_dir` accepted.
+        out_dir: A folder :func:`~sclerp_qp.apps.folder.prepare_out_dir` accepted.
         robot: The robot that was planned for.
         moves: The move names.
         results: For each method, one plan per move.

@@ -11,16 +11,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sclerp_qp import robots
+from sclerp_qp.apps.folder import GENERATOR, OutputFolderError, prepare_out_dir, read_previous
 from sclerp_qp.apps.output import (
-    GENERATOR,
     POSE_COLUMNS,
     MoveSummary,
-    OutputFolderError,
     format_table,
     pose_columns,
-    prepare_out_dir,
     read_csv,
-    read_previous,
     read_timed_csv,
     timed_columns,
     write_csv,

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 import sclerp_qp as sq
-from sclerp_qp.apps.output import prepare_out_dir, read_csv, read_timed_csv
+from sclerp_qp.apps.folder import prepare_out_dir
+from sclerp_qp.apps.output import read_csv, read_timed_csv
 from sclerp_qp.apps.pipeline import RenderStep, TimingOptions, plan_methods, write_outputs
 from sclerp_qp.apps.render import RenderUnavailable
 
