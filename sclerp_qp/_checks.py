@@ -166,8 +166,13 @@ def as_transforms(T: ArrayLike, name: str = "T") -> NDArray:
         raise InvalidTransformError(str(exc)) from exc
     if a.shape[-2:] != (4, 4) or a.ndim not in (2, 3):
         raise InvalidTransformError(f"{name} must have shape (4, 4) or (k, 4, 4), got {a.shape}")
-    for i, Ti in enumerate(a.reshape(-1, 4, 4)):
-        _check_rigid(Ti, name if a.ndim == 2 else f"{name}[{i}]")
+    batch = a.reshape(-1, 4, 4)
+    R = batch[:, :3, :3]
+    row = np.abs(batch[:, 3] - [0.0, 0.0, 0.0, 1.0]).max(axis=1) <= RIGID_TOLERANCE
+    ortho = np.abs(np.swapaxes(R, 1, 2) @ R - np.eye(3)).max(axis=(1, 2)) <= RIGID_TOLERANCE
+    bad = np.flatnonzero(~(row & ortho & (np.linalg.det(R) >= 0.0)))
+    for i in bad[:1]:  # the same checks one at a time, for the first bad one's message
+        _check_rigid(batch[i], name if a.ndim == 2 else f"{name}[{i}]")
     return a
 
 

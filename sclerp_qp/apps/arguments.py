@@ -7,14 +7,11 @@ import argparse
 import math
 from collections.abc import Callable, Sequence
 
-import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InvalidInputError, InvalidQuaternionError, UnknownChoiceError
-
-QUATERNION_TOLERANCE = 1e-3
-"""A goal quaternion whose norm is within this of 1 is normalised; any other is refused."""
+from ..errors import InvalidInputError, UnknownChoiceError
+from .pose_file import pose_from_row
 
 
 def _numbers(text: str, what: str) -> NDArray[np.float64]:
@@ -43,19 +40,7 @@ def parse_goal(text: str, index: int = 1) -> NDArray[np.float64]:
         raise InvalidInputError(
             f"--goal {index} must be 7 numbers x,y,z,qw,qx,qy,qz, got {len(values)}: {text!r}"
         )
-    quat = values[3:]
-    norm = float(np.linalg.norm(quat))
-    if abs(norm - 1.0) > QUATERNION_TOLERANCE:
-        raise InvalidQuaternionError(
-            f"--goal {index}: quaternion (qw, qx, qy, qz) = {tuple(quat.tolist())} has norm "
-            f"{norm:.6g}; give a unit quaternion (norm 1 within {QUATERNION_TOLERANCE:g})"
-        )
-    R = np.empty(9)
-    mujoco.mju_quat2Mat(R, quat / norm)
-    T = np.eye(4)
-    T[:3, :3] = R.reshape(3, 3)
-    T[:3, 3] = values[:3]
-    return T
+    return pose_from_row(values, f"--goal {index}")
 
 
 _OBSTACLE_FORMS = {

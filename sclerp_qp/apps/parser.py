@@ -7,12 +7,12 @@ from typing import NoReturn
 
 from .. import __version__
 from .arguments import (
-    QUATERNION_TOLERANCE,
     non_negative_number,
     positive_int,
     positive_number,
     whole_number,
 )
+from .pose_file import QUATERNION_TOLERANCE
 
 OUT = "out"
 """Where the commands write by default: a folder the repository ignores, so that a run leaves the

@@ -184,26 +184,14 @@ def batch_ik(
     return _recheck(robot, T_goals, best_q)
 
 
-def box_step(
-    J: NDArray,
-    e: NDArray,
-    W2: NDArray,
-    lb: NDArray,
-    ub: NDArray,
-    posture: NDArray | None = None,
-    posture_weight: float = 0.0,
-) -> NDArray:
-    """``argmin |W(J dq - e)|² + λ|dq|² + μ|dq - r|²`` in the box ``[lb, ub]`` (``W2 = W²`` per
-    row, (K, 6)), by a few active-set passes over the problems whose step leaves the box. ``W2``
-    may also be one (6,) row for all. The posture term (``r = posture`` (K, n), ``μ =
-    posture_weight``) is off by default; a small ``μ`` moves the redundancy by about ``r``'s part
-    in the task's null space and the task by little."""
+def box_step(J: NDArray, e: NDArray, W2: NDArray, lb: NDArray, ub: NDArray) -> NDArray:
+    """``argmin |W(J dq - e)|² + λ|dq|²`` in the box ``[lb, ub]`` (``W2 = W²`` per row, (K, 6)),
+    by a few active-set passes over the problems whose step leaves the box. ``W2`` may also be
+    one (6,) row for all."""
     n = lb.shape[1]
     JW = J * W2[..., :, None]
-    H = np.swapaxes(J, 1, 2) @ JW + (DAMPING + posture_weight) * np.eye(n)
+    H = np.swapaxes(J, 1, 2) @ JW + DAMPING * np.eye(n)
     g = np.einsum("kri,kr->ki", JW, e)
-    if posture is not None and posture_weight > 0.0:
-        g = g + posture_weight * posture
     dq = np.linalg.solve(H, g[..., None])[..., 0]
     todo = np.flatnonzero(((dq < lb) | (dq > ub)).any(axis=1))
     if todo.size == 0:

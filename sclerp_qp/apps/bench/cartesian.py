@@ -20,9 +20,10 @@ no self or environment collision of the model's geoms):
 The stock loop is what a mink user writes: one ``solve_ik`` a waypoint (FrameTask,
 ConfigurationLimit, the per-row VelocityLimit), up to three more while the waypoint is not
 reached (:func:`~sclerp_qp.apps.bench.stock_mink.stock_mink_waypoints`); it knows no obstacles.
-Times are wall-clock in this run, ``plan_path`` and the loop one after the other on each problem;
-*ratio* is ``plan_path``'s over the loop's. *False successes* are results with ``success`` True
-that fail a criterion (must be 0).
+Times are wall-clock in this run, ``plan_path`` and the loop one after the other on each problem
+(on a TORM problem three times each, the fastest run counted: a shared machine's load comes and
+goes); *ratio* is ``plan_path``'s over the loop's. *False successes* are results with
+``success`` True that fail a criterion (must be 0).
 """
 
 from __future__ import annotations
@@ -53,6 +54,8 @@ PANDA_HOME = (0.0, 0.0, 0.0, -1.57079, 0.0, 1.57079, -0.7853)
 """Menagerie's ``home`` keyframe of the Panda: where the stock loop starts a TORM problem."""
 
 CLEARANCES = (0.0, PlanOptions().clearance)
+REPEATS = 3
+"""Runs of each planner on a TORM problem, one after the other; the fastest is its time."""
 PLACEMENTS, QUICK_PLACEMENTS = 3, 1
 """Placements drawn per shape and arm (``--cases``), and with ``--quick``."""
 
@@ -104,10 +107,16 @@ def _row(problem, planner, v: PathValidity, seconds, ratio, status, success, wit
     )
 
 
-def _both(robot, poses, obstacles, clearance, q_stock, name, witnessed=None):
-    """``plan_path`` and the stock loop on one problem: their two rows."""
-    result = plan_path(robot, poses, obstacles=obstacles, clearance=clearance)
-    stock = stock_mink_waypoints(robot, q_stock, poses)
+def _both(robot, poses, obstacles, clearance, q_stock, name, repeats=1):
+    """``plan_path`` and the stock loop on one problem, each run ``repeats`` times one after the
+    other (the same results: both are deterministic), timed by their fastest run: their rows."""
+    seconds, stock_seconds = [], []
+    for _ in range(repeats):
+        result = plan_path(robot, poses, obstacles=obstacles, clearance=clearance)
+        stock = stock_mink_waypoints(robot, q_stock, poses)
+        seconds.append(result.seconds)
+        stock_seconds.append(stock.seconds)
+    fastest, stock_fastest = min(seconds), min(stock_seconds)
     v = path_validity(robot, result.waypoint_q, poses, obstacles)
     if stock.failed or len(stock.waypoint_index) < len(poses):
         reached = stock.q[stock.waypoint_index] if len(stock.waypoint_index) else stock.q[:1]
@@ -119,9 +128,8 @@ def _both(robot, poses, obstacles, clearance, q_stock, name, witnessed=None):
     status = str(result.status)
     if result.failure is not None:
         status += f" at waypoint {result.failure.waypoint} ({result.failure.reason})"
-    ours = _row(name, "plan_path", v, result.seconds, result.seconds / stock.seconds, status,
-                result.success, witnessed)  # fmt: skip
-    theirs = _row(name, "stock mink", v_stock, stock.seconds, None, stock_status, None, witnessed)
+    ours = _row(name, "plan_path", v, fastest, fastest / stock_fastest, status, result.success)
+    theirs = _row(name, "stock mink", v_stock, stock_fastest, None, stock_status, None)
     return ours, theirs, result
 
 
@@ -140,7 +148,13 @@ def run(out_dir: str | Path = "out", cases: int = PLACEMENTS, quick: bool = Fals
         for clearance in CLEARANCES:
             label = f"{name} (clearance {clearance * 1e3:g} mm)"
             ours, theirs, result = _both(
-                panda, problem.poses, problem.obstacles, clearance, np.array(PANDA_HOME), label
+                panda,
+                problem.poses,
+                problem.obstacles,
+                clearance,
+                np.array(PANDA_HOME),
+                label,
+                1 if quick else REPEATS,
             )
             torm_rows += [ours, theirs]
             messages[label] = result.message
@@ -218,6 +232,7 @@ def _cells(r: Row, witness: bool = False) -> list[str]:
 def _summary(torm: list[Row], own: list[Row]) -> str:
     ours_torm = [r for r in torm if r.planner == "plan_path"]
     at_zero = [r for r in ours_torm if "clearance 0 mm" in r.problem]
+    at_default = [r for r in ours_torm if r not in at_zero]
     valid_zero = sum(r.valid for r in at_zero)
     worst_ratio = max((r.ratio for r in at_zero if r.ratio is not None), default=float("nan"))
     ours_own = [r for r in own if r.planner == "plan_path"]
@@ -229,9 +244,11 @@ def _summary(torm: list[Row], own: list[Row]) -> str:
         f"- TORM at clearance 0: {valid_zero} of {len(at_zero)} valid by CppFlow's criteria; "
         f"plan_path took at most {worst_ratio:.1f}x the stock loop's time (target: all valid, "
         "at most 10x).",
-        f"- TORM at the default clearance: {sum(r.valid for r in ours_torm) - valid_zero} of "
-        f"{len(ours_torm) - len(at_zero)} valid; the others fail with the waypoint and reason "
-        "in their status.",
+        f"- TORM at the default clearance: plan_path succeeded on "
+        f"{sum(bool(r.success) for r in at_default)} of {len(at_default)} (every row 10 mm clear "
+        "of the boxes and between the links), the others failing with the waypoint and reason "
+        f"in their status; {sum(r.valid for r in at_default)} of {len(at_default)} are still "
+        "valid by CppFlow's criteria (no collision).",
         f"- The stock loop is valid on {stock_valid} of {len(torm) // 2} TORM runs.",
         f"- Own paths: {sum(r.valid for r in witnessed)} of {len(witnessed)} witnessed paths "
         f"valid; of {len(others)} without a witness, {sum(r.valid for r in others)} valid and "

@@ -41,6 +41,26 @@ DAMPING = 1e-6
 """Levenberg-Marquardt damping of every solve."""
 
 
+def _loop(
+    robot: Robot, q0: NDArray, velocity_limit: bool
+) -> tuple[mink.Configuration, mink.FrameTask, list[mink.Limit], list[mink.Task]]:
+    """The stock loop's configuration at ``q0``, its FrameTask on the end-effector site, its
+    limits (ConfigurationLimit, and the per-row VelocityLimit) and the frozen scene joints."""
+    model = robot.model
+    configuration = mink.Configuration(model)
+    qpos = model.qpos0.copy()
+    qpos[robot.qpos_adr] = q0
+    configuration.update(qpos)
+    task = mink.FrameTask(robot.ee_site, "site", position_cost=1.0, orientation_cost=1.0)
+    limits: list[mink.Limit] = [mink.ConfigurationLimit(model)]
+    if velocity_limit:
+        speeds = np.asarray(robot.velocity_limits, dtype=float).tolist()
+        limits.append(mink.VelocityLimit(model, dict(zip(robot.names, speeds, strict=True))))
+    others = sorted(set(range(model.nv)) - {int(i) for i in robot.dof_adr})
+    constraints = [mink.DofFreezingTask(model, others)] if others else []
+    return configuration, task, limits, constraints
+
+
 class StockPath(NamedTuple):
     """The rows of one run of the stock loop.
 
@@ -89,23 +109,9 @@ def stock_mink_path(
     """
     t0 = time.perf_counter()
     q0 = robot.check_q(q_start, "q_start")
-    model = robot.model
-    speeds = np.asarray(robot.velocity_limits, dtype=float)
-    dt = max_step / float(speeds.max())
+    dt = max_step / float(np.max(robot.velocity_limits))
 
-    configuration = mink.Configuration(model)
-    qpos = model.qpos0.copy()
-    qpos[robot.qpos_adr] = q0
-    configuration.update(qpos)
-    task = mink.FrameTask(robot.ee_site, "site", position_cost=1.0, orientation_cost=1.0)
-    limits: list[mink.Limit] = [mink.ConfigurationLimit(model)]
-    if velocity_limit:
-        limits.append(
-            mink.VelocityLimit(model, dict(zip(robot.names, speeds.tolist(), strict=True)))
-        )
-    others = sorted(set(range(model.nv)) - {int(i) for i in robot.dof_adr})
-    constraints = [mink.DofFreezingTask(model, others)] if others else []
-
+    configuration, task, limits, constraints = _loop(robot, q0, velocity_limit)
     motion = ScrewMotion.between(robot.fk(q0), T_goal)
     taus = np.concatenate([np.arange(1, targets + 1) / targets, np.ones(settle)])
     poses = motion.at(taus)
@@ -182,20 +188,8 @@ def stock_mink_waypoints(
     """
     t0 = time.perf_counter()
     q0 = robot.check_q(q_start, "q_start")
-    model = robot.model
-    speeds = np.asarray(robot.velocity_limits, dtype=float)
-    dt = max_step / float(speeds.max())
-    configuration = mink.Configuration(model)
-    qpos = model.qpos0.copy()
-    qpos[robot.qpos_adr] = q0
-    configuration.update(qpos)
-    task = mink.FrameTask(robot.ee_site, "site", position_cost=1.0, orientation_cost=1.0)
-    limits: list[mink.Limit] = [
-        mink.ConfigurationLimit(model),
-        mink.VelocityLimit(model, dict(zip(robot.names, speeds.tolist(), strict=True))),
-    ]
-    others = sorted(set(range(model.nv)) - {int(i) for i in robot.dof_adr})
-    constraints = [mink.DofFreezingTask(model, others)] if others else []
+    dt = max_step / float(np.max(robot.velocity_limits))
+    configuration, task, limits, constraints = _loop(robot, q0, True)
     rows, index = [q0.copy()], []
     solves, failed = 0, False
     for i, T in enumerate(np.asarray(poses, dtype=float)):

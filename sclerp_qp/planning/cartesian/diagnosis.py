@@ -107,7 +107,7 @@ def diagnose(
         text = (
             f"a move from waypoint {i - 1} to {i} within max_waypoint_step exists between "
             "configurations found there, but no path through the earlier waypoints reaching it "
-            "was found"
+            "was found" + _best_path(found, i, settings, clear)
         )
     else:
         text = (
@@ -116,6 +116,21 @@ def diagnose(
             f"({ratio[a, b]:.2g} times its bound)"
         )
     return PathFailure(i, FailureReason.RECONFIGURATION, text, size, robot.names[j])
+
+
+def _best_path(found: Search, i: int, settings: SearchSettings, clear) -> str:
+    """What the best path found does at waypoint ``i``: its closest pair there when within the
+    clearance, its largest joint move there when beyond the step."""
+    notes = []
+    if clear is not None and found.refined.clearance[i] < settings.clearance:
+        pair, distance = _closest_pair(clear, found.q[i])
+        notes.append(
+            f"{pair[0]!r} and {pair[1]!r} {distance * 1e3:.1f} mm apart, within the "
+            f"{settings.clearance * 1e3:.1f} mm the search keeps"
+        )
+    if i > 0 and found.refined.steps[i - 1] > 1.0:
+        notes.append(f"a joint moves {found.refined.steps[i - 1]:.2g} times its bound")
+    return f" (the best path found has {' and '.join(notes)} there)" if notes else ""
 
 
 def _smallest(clear: BatchClearance, Q: NDArray) -> NDArray:

@@ -1,6 +1,6 @@
 """The layered graph of a Cartesian path and its shortest path.
 
-Layer ``i`` holds candidate configurations of waypoint ``i`` (the tracks' and any others). An
+Layer ``i`` holds candidate configurations of waypoint ``i`` (a key waypoint's solutions). An
 edge joins every node of layer ``i`` to every node of layer ``i + 1``; it costs the joint motion
 ``sum_j |Δq_j|`` (rad or m) if every joint stays within its waypoint step (``|Δq_j| <= step_j``,
 CppFlow's mjac), and :data:`RECONFIGURATION` more, plus the step's size, if not: such an edge is a
@@ -57,9 +57,13 @@ def edge_costs(a: NDArray, b: NDArray, bound: NDArray) -> NDArray:
     """(A, B) the cost of every edge from the configurations ``a`` (A, n) of one layer to ``b``
     (B, n) of the next: the joint motion, plus :data:`RECONFIGURATION` and the step's size
     (``max_j |Δq_j| / bound_j``) where a joint moves more than ``bound``."""
-    move = np.abs(b[None, :, :] - a[:, None, :])
-    ratio = (move / bound).max(axis=2)
-    return move.sum(axis=2) + np.where(ratio <= 1.0, 0.0, RECONFIGURATION + ratio)
+    motion = np.zeros((len(a), len(b)))
+    ratio = np.zeros((len(a), len(b)))
+    for j in range(a.shape[1]):  # a joint at a time: (A, B) arrays, not (A, B, n)
+        move = np.abs(b[None, :, j] - a[:, None, j])
+        motion += move
+        np.maximum(ratio, move / bound[j], out=ratio)
+    return motion + np.where(ratio <= 1.0, 0.0, RECONFIGURATION + ratio)
 
 
 def shortest_path(costs: list[NDArray], edges: list[NDArray]) -> LayeredPath:

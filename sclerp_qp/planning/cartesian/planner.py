@@ -19,7 +19,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..._checks import as_transforms, check_real
-from ...errors import InvalidConfigurationError, InvalidInputError, InvalidRobotError
+from ...errors import (
+    InvalidConfigurationError,
+    InvalidInputError,
+    InvalidRobotError,
+    UnknownChoiceError,
+)
+from ...geometry.so3 import rotation_angle
 from ...ik.collision import CLEARANCE_TOLERANCE, ObstacleAvoidance
 from ...ik.collision_limit import CollisionLimit
 from ...ik.row_qp import RowQP
@@ -46,6 +52,10 @@ PRISMATIC_WAYPOINT_STEP = 0.02
 
 SEARCH_TOLERANCE = 0.3
 """The search puts waypoints within this share of the tolerances (the rest is margin)."""
+
+STEP_SHARE = 0.995
+"""The search keeps every waypoint step within this share of ``max_waypoint_step``: strictly
+below it, as CppFlow's mjac criterion has it."""
 
 KEEP_MARGIN = 5e-4
 """The search keeps this much (m) beyond the clearance, so the rows' check has margin."""
@@ -76,7 +86,8 @@ def plan_path(
             ``poses[0]`` (none when it is there within the tolerances).
         obstacles: As in :func:`~sclerp_qp.plan`: primitives and static geom names.
         clearance: The distance kept from the obstacles and between the arm's links (m);
-            None: :class:`~sclerp_qp.PlanOptions`' default, 0.01.
+            None: :class:`~sclerp_qp.PlanOptions`' default, 0.01. Without obstacles the links
+            are kept apart (clearance 0 between them).
         max_waypoint_step: The largest change of a revolute joint between consecutive
             waypoints' configurations (rad), a hard constraint like the per-row step; None: 7°
             (CppFlow's mjac). Prismatic joints may change by 2 cm.
@@ -106,21 +117,22 @@ def plan_path(
     T = T[None] if T.ndim == 2 else T
     step = _waypoint_steps(robot, max_waypoint_step)
     lower, upper = np.asarray(robot.lower, float), np.asarray(robot.upper, float)
-    avoid = clear = None
-    if opts.obstacles:
-        avoid = ObstacleAvoidance(robot, check_obstacles(opts.obstacles), opts.clearance)
-        clear = BatchClearance(avoid, chain)
+    # the links always keep apart; with obstacles, the clearance from them and from each other
+    kept = opts.clearance if opts.obstacles else 0.0
+    avoid = ObstacleAvoidance(robot, check_obstacles(opts.obstacles), kept)
+    avoid = avoid if avoid.pairs else None
+    clear = None if avoid is None else BatchClearance(avoid, chain)
     tol = (opts.position_tolerance, opts.orientation_tolerance)
     start = q_first = None
     if q_start is not None:
         q_first = _check_start(robot, q_start)
-        e = _pose_errors(robot, q_first[None], T[:1])
-        if not (e[0][0] <= tol[0] and e[1][0] <= tol[1]):
+        dp, dw = _errors(robot.fk(q_first)[None], T[:1])
+        if not (dp[0] <= tol[0] and dw[0] <= tol[1]):
             start = plan(robot, q_first, T[0], **_start_options(opts))
             q_first = start.q_final
-    keep = opts.clearance + KEEP_MARGIN if clear is not None else 0.0
+    keep = kept + KEEP_MARGIN if clear is not None else 0.0
     settings = SearchSettings(
-        step=step,
+        step=STEP_SHARE * step,
         clearance=keep,
         tolerances=Tolerances(SEARCH_TOLERANCE * tol[0], SEARCH_TOLERANCE * tol[1]),
         starts=max(opts.ik_samples, 4),
@@ -132,7 +144,7 @@ def plan_path(
         W[0] = q_first
     rows, index, dev = _rows(robot, opts, avoid, W, T)
     failure = _failure(robot, chain, T, found, settings, rng, clear, start, step)
-    return _result(robot, opts, T, rows, index, dev, step, avoid, clear, failure, start, t0)
+    return _result(robot, opts, kept, T, rows, index, dev, step, clear, failure, start, t0)
 
 
 # --- input --------------------------------------------------------------------------------------
@@ -142,8 +154,6 @@ def _options(obstacles: object, clearance: float | None, options: dict) -> PlanO
     fields = PlanOptions.__dataclass_fields__
     for name in options:
         if name not in fields or name in ("obstacles", "clearance"):
-            from ...errors import UnknownChoiceError
-
             raise UnknownChoiceError(
                 "option", name, [f for f in fields if f not in ("obstacles", "clearance")]
             )
@@ -231,27 +241,20 @@ def _failure(
 # --- the result ---------------------------------------------------------------------------------
 
 
-def _pose_errors(robot, Q: NDArray, targets: NDArray) -> tuple[NDArray, NDArray]:
-    """Position (m) and orientation (rad) errors of each row's MuJoCo FK from its target."""
-    from ...geometry.so3 import rotation_angle
-
-    P = np.array([robot.kinematics(q)[0] for q in Q])
+def _errors(P: NDArray, targets: NDArray) -> tuple[NDArray, NDArray]:
+    """Position (m) and orientation (rad) errors of the poses ``P`` from ``targets``."""
     dp = np.linalg.norm(P[:, :3, 3] - targets[:, :3, 3], axis=1)
     dw = rotation_angle(np.swapaxes(P[:, :3, :3], 1, 2) @ targets[:, :3, :3])
     return dp, dw
 
 
-def _result(robot, opts, T, rows, index, dev, step, avoid, clear, failure, start, t0) -> PathResult:
+def _result(robot, opts, kept, T, rows, index, dev, step, clear, failure, start, t0) -> PathResult:
     rows = np.clip(rows, robot.lower, robot.upper)
     if start is not None:
         rows = np.vstack([start.q[:-1], rows])
         index = index + len(start.q) - 1
-    poses = np.array([robot.kinematics(q)[0] for q in rows])
-    from ...geometry.so3 import rotation_angle
-
-    W = poses[index]
-    dp = np.linalg.norm(W[:, :3, 3] - T[:, :3, 3], axis=1)
-    dw = rotation_angle(np.swapaxes(W[:, :3, :3], 1, 2) @ T[:, :3, :3])
+    poses = np.array([robot.kinematics(q)[0] for q in rows])  # MuJoCo's FK
+    dp, dw = _errors(poses[index], T)
     Wq = rows[index]
     revolute = np.array([t == "revolute" for t in robot.joint_types])
     moves = np.abs(np.diff(Wq, axis=0))
@@ -261,23 +264,22 @@ def _result(robot, opts, T, rows, index, dev, step, avoid, clear, failure, start
     violations = limit_violations(rows, robot.lower, robot.upper, robot.names)
     max_joint_step = float(np.abs(np.diff(rows, axis=0)).max(initial=0.0))
     obstacle = self_ = None
-    if avoid is not None:
-        path = avoid.path_clearance(rows)
-        if path is not None:
-            obstacle = (path.minimum.distance, (path.minimum.robot_geom, path.minimum.obstacle))
-        if clear is not None and clear.self_names:
-            d = clear.distances(rows)[:, len(clear.obstacle_names) :]
-            k = np.unravel_index(int(np.argmin(d)), d.shape)
-            self_ = (float(d[k]), clear.self_names[k[1]])
+    worst_row = np.zeros(len(rows))
+    if clear is not None:
+        d = clear.distances(rows)
+        split = len(clear.obstacle_names)
+        obstacle = _closest(d[:, :split], clear.obstacle_names)
+        self_ = _closest(d[:, split:], clear.self_names)
+        worst_row = d.min(axis=1, initial=np.inf)
     reached = (dp <= opts.position_tolerance) & (dw <= opts.orientation_tolerance)
-    limit = opts.clearance - CLEARANCE_TOLERANCE
+    limit = kept - CLEARANCE_TOLERANCE
     clear_ok = all(c is None or c[0] >= limit for c in (obstacle, self_))
     if failure is None and not clear_ok:
+        row = int(np.flatnonzero(worst_row < limit)[0])
         failure = PathFailure(
-            int(index[np.searchsorted(index, 0)]),
+            int(np.searchsorted(index, row)),
             FailureReason.ROWS,
-            "the rows between two waypoints come within the clearance "
-            f"{opts.clearance * 1e3:.1f} mm",
+            f"row {row} comes within the clearance {kept * 1e3:.1f} mm",
         )
     ok = (
         failure is None
@@ -311,11 +313,19 @@ def _result(robot, opts, T, rows, index, dev, step, avoid, clear, failure, start
         closest_pair=None if obstacle is None else obstacle[1],
         min_self_clearance=None if self_ is None else self_[0],
         closest_self_pair=None if self_ is None else self_[1],
-        clearance=opts.clearance,
+        clearance=kept,
         failure=failure,
         start=start,
         seconds=time.perf_counter() - t0,
     )
+
+
+def _closest(d: NDArray, names: tuple) -> tuple[float, tuple[str, str]] | None:
+    """The smallest distance of ``d`` (rows x pairs) and its pair, or None without pairs."""
+    if d.shape[1] == 0:
+        return None
+    k = np.unravel_index(int(np.argmin(d)), d.shape)
+    return float(d[k]), names[k[1]]
 
 
 def _status(failure: PathFailure | None, start) -> Status:

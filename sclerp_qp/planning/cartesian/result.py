@@ -89,12 +89,15 @@ class PathResult:
             target on their ScLERP segment (m; 0.0 without such rows).
         max_deviation_orientation: The same for the orientation (rad).
         min_clearance: The smallest robot-obstacle distance over the rows (m), or None without
-            obstacles.
+            obstacles (distances of the geoms' segments and boxes, equal to MuJoCo's
+            ``mj_geomDistance`` where apart).
         closest_pair: The two geoms of ``min_clearance``, or None.
         min_self_clearance: The smallest distance between watched links of the arm (m), or None
-            without obstacles (as in ``plan``, self-collision is watched with obstacles).
+            for an arm without such pairs (self-collision is always watched: the links keep
+            ``clearance`` apart with obstacles, and apart without).
         closest_self_pair: The two geoms of ``min_self_clearance``, or None.
-        clearance: The distance the path keeps (m).
+        clearance: The distance the path keeps (m): the given clearance with obstacles, 0
+            (the links apart) without.
         failure: The first failing waypoint and why, or None.
         start: The screw move from the given ``q_start`` to the first waypoint (a
             :class:`~sclerp_qp.PlanResult`), or None for the free start (or when ``q_start``

@@ -1,19 +1,23 @@
 """The search for a whole path's waypoint configurations: key waypoints, a layered graph, fill,
 refine.
 
-1. **Key waypoints** every :attr:`SearchSettings.key_every` waypoints (and the last): their IK
-   solutions inside the limits from random starts, spread along their self-motions
-   (:func:`~.waypoint_ik.key_solutions`), each measured for clearance.
+1. **Key waypoints** (:mod:`.keys`): at most :attr:`SearchSettings.key_every` apart; their IK
+   solutions inside the limits spread along their self-motions and carried along the keys, each
+   measured for clearance.
 2. **The graph** over the key layers (:mod:`.graph`): an edge joins two keys' solutions whose
    every joint moves at most ``gap · step · KEY_REACH`` (``gap`` waypoints apart, ``step`` the
    waypoint step); its cost is the motion, a node's its penetration of the clearance. The free
    start is any solution of the first waypoint; a given start is the only one.
-3. **Fill** the waypoints between keys on the chosen path: each from the joint-space
-   interpolation of its two keys' configurations, put on its pose (:func:`~.waypoint_ik.converge`).
+3. **Fill** the waypoints between keys on the chosen path, each from the joint-space
+   interpolation of its two keys' configurations, put on its pose
+   (:func:`~.waypoint_ik.converge`); the edges are checked lazily: where a filled waypoint
+   collides, the edges between the neighbourhoods of the two key solutions are barred and the
+   graph searched again.
 4. **Refine** the whole path (:func:`~.refine.refine`): the waypoint steps, the limits and the
    clearance held, the self-motion moved where they are not.
 5. Where the refined path still fails, the key solutions the path chose around the failing
-   waypoints are barred (their cost raised by :data:`BARRED`) and steps 2-4 run again (at most
+   waypoints are barred (their cost raised by :data:`BARRED`), the self-motions of the keys
+   around walked further (:func:`~.keys.densify`), and steps 2-4 run again (at most
    :attr:`SearchSettings.rounds` times).
 
 What comes out is the best path found (fewest failing waypoints) and, for each waypoint, whether
@@ -27,21 +31,18 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ...geometry.so3 import rotation_angle
 from ...robot.kinematic import Kinematic
 from ...robot.poe import PoeChain
 from .clearance import BatchClearance
 from .graph import LayeredPath, edge_costs, node_costs, shortest_path
+from .keys import densify, key_every, key_layers
 from .refine import Refined, RefineSettings, refine
-from .waypoint_ik import Tolerances, converge, distinct, propagate, self_motion, walked_solutions
+from .waypoint_ik import Tolerances, converge
 
 KEY_REACH = 1.0
 """The share of ``gap · step`` an edge between two key solutions may move a joint: on average
 the waypoints between then move at most ``step`` (the fill and refinement check each)."""
 
-KEY_TRANSLATION, KEY_ROTATION = 0.04, 0.35
-"""Keys are at most this far apart along the path (m, rad of the hand's turn), and at most
-:attr:`SearchSettings.key_every` waypoints."""
 
 LAZY = 25
 """The most graph searches of one round, each barring the edges whose fill collides."""
@@ -50,20 +51,10 @@ NEIGHBOURHOOD = 0.15
 """Edges between key solutions within this (rad or m, every joint) of a colliding edge's two
 ends are barred with it."""
 
-HUB_EVERY = 4
-"""Every this many keys, a hub: its solutions' self-motions are walked and carried around."""
 
 DENSIFY_MARGIN = 3
 """Keys on either side of the failing ones whose self-motions are walked too."""
 
-DENSIFY_SEEDS = 8
-"""Solutions a key whose self-motions are walked when densifying."""
-
-DENSIFY_WALK = 2
-"""A densifying walk is this many times as long as the first walks."""
-
-RECONFIGURATION_COST = 1e3
-"""Nodes at or above this cost (unreached, barred) seed no walk."""
 
 BARRED = 1e4
 """The extra cost of a key solution the path chose around a waypoint that failed after
@@ -91,8 +82,8 @@ class SearchSettings(NamedTuple):
     tolerances: Tolerances
     key_every: int = 8
     starts: int = 8
-    spacing: float = 0.15
-    walk: int = 12
+    spacing: float = 0.2
+    walk: int = 8
     rounds: int = 3
     refine_iterations: int = 8
     cell: float = 0.1
@@ -148,8 +139,8 @@ def search(
     """
     lower, upper = np.asarray(robot.lower, float), np.asarray(robot.upper, float)
     N, n = len(poses), len(lower)
-    keys = np.unique(np.append(np.arange(0, N, _key_every(poses, settings.key_every)), N - 1))
-    layers = _key_layers(robot, chain, poses[keys], settings, rng, q_first)
+    keys = np.unique(np.append(np.arange(0, N, key_every(poses, settings.key_every)), N - 1))
+    layers = key_layers(robot, chain, poses[keys], settings, rng, q_first)
     keep = settings.clearance + 1e-3
     costs, near = [], []
     for k, layer in enumerate(layers):
@@ -174,10 +165,11 @@ def search(
     best: Search | None = None
     rounds = 0
     edges = [edge_costs(layers[k], layers[k + 1], bounds[k]) for k in range(len(keys) - 1)]
+    fills = _Fills(
+        chain, lower, upper, poses, keys, layers, settings.tolerances, settings.step, clear, keep
+    )
     for rounds in range(1, settings.rounds + 1):
-        path, Q = _clear_path(
-            chain, lower, upper, poses, keys, layers, costs, edges, settings, clear, keep
-        )
+        path, Q = _clear_path(fills, layers, costs, edges)
         refined = refine(chain, lower, upper, poses, Q, refine_settings, clear)
         found = Search(refined.q, refined, keys, layers, path, rounds)
         bad = found.failing(settings.clearance)
@@ -206,7 +198,7 @@ def search(
         )
         if not region and picked <= barred:
             break
-        _densify(chain, lower, upper, poses[keys], layers, costs, sorted(region), settings)
+        densify(chain, lower, upper, poses[keys], layers, costs, sorted(region), settings)
         _measure(layers, costs, near, sorted(region), clear, keep)
         for k in range(len(edges)):
             edges[k] = _grown(edges[k], layers[k], layers[k + 1], bounds[k])
@@ -215,54 +207,82 @@ def search(
     return best._replace(rounds=rounds)
 
 
-def _key_every(poses: NDArray, most: int) -> int:
-    """Waypoints between keys: at most ``most``, and few enough that the hand moves at most
-    :data:`KEY_TRANSLATION` and turns at most :data:`KEY_ROTATION` between keys (at the
-    median spacing of the waypoints)."""
-    if len(poses) < 2:
-        return 1
-    dp = np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1)
-    dw = rotation_angle(np.swapaxes(poses[:-1, :3, :3], 1, 2) @ poses[1:, :3, :3])
-    spacing = min(
-        KEY_TRANSLATION / max(float(np.median(dp)), 1e-12),
-        KEY_ROTATION / max(float(np.median(dw)), 1e-12),
-    )
-    return int(np.clip(np.floor(spacing), 1, most))
-
-
 def _clear_path(
-    chain: PoeChain,
-    lower: NDArray,
-    upper: NDArray,
-    poses: NDArray,
-    keys: NDArray,
+    fills: _Fills,
     layers: list[NDArray],
     costs: list[NDArray],
     edges: list[NDArray],
-    settings: SearchSettings,
-    clear: BatchClearance | None,
-    keep: float,
 ) -> tuple[LayeredPath, NDArray]:
-    """The graph's path and its filled waypoints, the edges checked lazily: where a filled
-    waypoint between two keys comes within ``keep`` of an obstacle, the edges between the two
-    chosen key solutions' neighbourhoods (:data:`NEIGHBOURHOOD`) are barred (``edges`` raised
-    by :data:`BARRED`) and the graph searched again, at most :data:`LAZY` times."""
+    """The graph's path and its filled waypoints, the edges checked lazily: where the
+    waypoints filled between two keys are not all on their poses, within their steps and clear
+    (:class:`_Fills`), the edges between the two chosen key solutions' neighbourhoods
+    (:data:`NEIGHBOURHOOD`) are barred (``edges`` raised by :data:`BARRED`) and the graph
+    searched again, at most :data:`LAZY` times."""
     for _ in range(LAZY):
         path = shortest_path(costs, edges)
-        chosen = [layers[k][j] for k, j in enumerate(path.nodes)]
-        Q = _fill(chain, lower, upper, poses, keys, chosen, settings.tolerances)
-        if clear is None:
+        Q, sound = fills.of(path.nodes)
+        bad = [k for k, ok in enumerate(sound) if not ok]
+        if not bad:
             return path, Q
-        d = _smallest(clear, Q, keep)
-        bad = np.flatnonzero(d < keep)
-        bad = bad[~np.isin(bad, keys)]  # the keys' own costs already count
-        if bad.size == 0:
-            return path, Q
-        for k in np.unique(np.searchsorted(keys, bad) - 1):
-            a = np.abs(layers[k] - chosen[k]).max(axis=1) <= NEIGHBOURHOOD
-            b = np.abs(layers[k + 1] - chosen[k + 1]).max(axis=1) <= NEIGHBOURHOOD
-            edges[k] = edges[k] + np.where(a[:, None] & b[None, :], BARRED, 0.0)
+        for k in bad:
+            a = np.abs(layers[k] - layers[k][path.nodes[k]]).max(axis=1) <= NEIGHBOURHOOD
+            b = np.abs(layers[k + 1] - layers[k + 1][path.nodes[k + 1]]).max(axis=1)
+            edges[k] = edges[k] + np.where(a[:, None] & (b <= NEIGHBOURHOOD)[None, :], BARRED, 0.0)
     return path, Q
+
+
+class _Fills:
+    """The waypoints between two keys filled for an edge of the graph, each edge once
+    (:func:`~.waypoint_ik.converge` from the joint-space interpolation of its two key
+    solutions; the intervals of a path at once), and whether the edge is sound: every filled
+    waypoint on its pose and clear (``keep``), every joint within ``step`` from waypoint to
+    waypoint, the keys included."""
+
+    def __init__(self, chain, lower, upper, poses, keys, layers, tol, step, clear, keep) -> None:
+        self.chain, self.lower, self.upper, self.poses = chain, lower, upper, poses
+        self.keys, self.layers, self.tol, self.step = keys, layers, tol, step
+        self.clear, self.keep = clear, keep
+        self._done: dict[tuple[int, int, int], tuple[NDArray, bool]] = {}
+
+    def of(self, nodes: NDArray) -> tuple[NDArray, list[bool]]:
+        """Every waypoint's configuration along the key solutions ``nodes``, and whether each
+        interval between keys is sound."""
+        wanted = [(k, int(nodes[k]), int(nodes[k + 1])) for k in range(len(nodes) - 1)]
+        self._fill([w for w in wanted if w not in self._done])
+        Q = np.empty((len(self.poses), len(self.lower)))
+        for k, j in enumerate(nodes):
+            Q[self.keys[k]] = self.layers[k][j]
+        for k, a, b in wanted:
+            Q[self.keys[k] + 1 : self.keys[k + 1]] = self._done[(k, a, b)][0]
+        return Q, [self._done[w][1] for w in wanted]
+
+    def _fill(self, todo: list[tuple[int, int, int]]) -> None:
+        if not todo:
+            return
+        seeds, targets, owner = [], [], []
+        for i, (k, a, b) in enumerate(todo):
+            lo, hi = self.keys[k], self.keys[k + 1]
+            t = (np.arange(lo + 1, hi) - lo)[:, None] / (hi - lo)
+            seeds.append((1.0 - t) * self.layers[k][a] + t * self.layers[k + 1][b])
+            targets.append(self.poses[lo + 1 : hi])
+            owner += [i] * (hi - lo - 1)
+        owner_ = np.array(owner, dtype=np.intp)
+        if owner_.size:
+            Q, hit = converge(
+                self.chain, self.lower, self.upper, np.vstack(targets), np.vstack(seeds), self.tol
+            )
+            clear = (
+                _smallest(self.clear, Q, self.keep) >= self.keep
+                if self.clear is not None
+                else np.ones(len(Q), dtype=bool)
+            )
+        for i, (k, a, b) in enumerate(todo):
+            mine = owner_ == i
+            inner = Q[mine] if mine.any() else np.zeros((0, len(self.lower)))
+            run = np.vstack([self.layers[k][a][None], inner, self.layers[k + 1][b][None]])
+            steps = (np.abs(np.diff(run, axis=0)) / self.step).max() <= 1.0
+            sound = bool(steps and (not mine.any() or (hit[mine].all() and clear[mine].all())))
+            self._done[(k, a, b)] = (inner, sound)
 
 
 def _grown(edge: NDArray, a: NDArray, b: NDArray, bound: NDArray) -> NDArray:
@@ -273,63 +293,6 @@ def _grown(edge: NDArray, a: NDArray, b: NDArray, bound: NDArray) -> NDArray:
     out = edge_costs(a, b, bound)
     out[: edge.shape[0], : edge.shape[1]] = edge
     return out
-
-
-def _hubs(
-    chain: PoeChain,
-    lower: NDArray,
-    upper: NDArray,
-    poses: NDArray,
-    layers: list[NDArray],
-    settings: SearchSettings,
-) -> None:
-    """Spread the solutions of every :data:`HUB_EVERY`-th key along their self-motions (from up
-    to :data:`DENSIFY_SEEDS` of them) and carry the new ones to the keys around, half-way to the
-    next hub on either side: the middle of a path gets configurations its two ends' tracks do
-    not pass through (a path may have to swing the elbow over an obstacle there)."""
-    K = len(layers)
-    hubs = [k for k in range(HUB_EVERY // 2, K - 1, HUB_EVERY) if len(layers[k])]
-    if not hubs:
-        return
-    seeds = [layers[k][_spread(layers[k], DENSIFY_SEEDS)] for k in hubs]
-    owner = np.repeat(np.arange(len(hubs)), [len(q) for q in seeds])
-    hub_poses = poses[np.array(hubs)[owner]]
-    walked, ok = self_motion(
-        chain,
-        lower,
-        upper,
-        hub_poses,
-        np.vstack(seeds),
-        settings.tolerances,
-        settings.spacing,
-        settings.walk,
-    )
-    reach = HUB_EVERY // 2
-    runs = []
-    for i, k in enumerate(hubs):
-        new = walked[:, owner == i][ok[:, owner == i]]
-        new = new[distinct(new, settings.cell)]
-        layers[k] = np.vstack([layers[k], new])
-        after = poses[k : min(k + reach, K - 1) + 1]
-        before = poses[max(k - reach, 0) : k + 1][::-1]
-        runs.append((k, 1, after, new))
-        runs.append((k, -1, before, new))
-    width = max(len(p) for _, _, p, _ in runs)
-    padded = [
-        (np.concatenate([p, np.repeat(p[-1:], width - len(p), axis=0)]), q) for _, _, p, q in runs
-    ]
-    carried = propagate(chain, lower, upper, padded, settings.tolerances)
-    for (k, sign, p, _), out in zip(runs, carried, strict=True):
-        for step in range(1, len(p)):
-            layers[k + sign * step] = np.vstack([layers[k + sign * step], out[step]])
-
-
-def _spread(layer: NDArray, count: int) -> NDArray:
-    """The indices of up to ``count`` configurations of ``layer`` spread over its first
-    joint's range."""
-    order = np.argsort(layer[:, 0])
-    pick = np.linspace(0, len(layer) - 1, min(count, len(layer))).round().astype(int)
-    return order[pick]
 
 
 def _measure(
@@ -358,101 +321,6 @@ def _measure(
         near[k] = min(near[k], float(mine.min(initial=np.inf)))
 
 
-def _densify(
-    chain: PoeChain,
-    lower: NDArray,
-    upper: NDArray,
-    poses: NDArray,
-    layers: list[NDArray],
-    costs: list[NDArray],
-    region: list[int],
-    settings: SearchSettings,
-) -> None:
-    """Walk the self-motions of up to :data:`DENSIFY_SEEDS` solutions of each key in
-    ``region`` and add the distinct new configurations to those layers."""
-    if not region:
-        return
-    seeds, owner = [], []
-    for k in region:
-        layer = layers[k][np.isfinite(costs[k]) & (costs[k] < RECONFIGURATION_COST)]
-        seeds.append(layer[_spread(layer, DENSIFY_SEEDS)] if len(layer) else layer)
-        owner += [k] * len(seeds[-1])
-    if not owner:
-        return
-    owner_ = np.array(owner)
-    walked, ok = self_motion(
-        chain,
-        lower,
-        upper,
-        poses[owner_],
-        np.vstack(seeds),
-        settings.tolerances,
-        settings.spacing,
-        DENSIFY_WALK * settings.walk,
-    )
-    for k in region:
-        new = walked[:, owner_ == k][ok[:, owner_ == k]]
-        if len(new) == 0:
-            continue
-        merged = np.vstack([layers[k], new])
-        keep = distinct(merged, settings.cell)
-        layers[k] = np.vstack([layers[k], merged[keep[keep >= len(layers[k])]]])
-
-
-def _key_layers(
-    robot: Kinematic,
-    chain: PoeChain,
-    poses: NDArray,
-    settings: SearchSettings,
-    rng: np.random.Generator,
-    q_first: NDArray | None,
-) -> list[NDArray]:
-    """Solutions of the key poses: the first and last poses' IK solutions spread along their
-    self-motions, carried along the keys forward from the first and backward from the last, the
-    distinct ones of both kept. With ``q_first`` it is carried too, and is the first key's only
-    solution."""
-    lower, upper = np.asarray(robot.lower, float), np.asarray(robot.upper, float)
-    n, tol = len(lower), settings.tolerances
-    starts = rng.uniform(lower, upper, (2, settings.starts, n))
-    first, last = walked_solutions(
-        robot, chain, poses[[0, -1]], starts, tol, settings.spacing, settings.walk
-    )
-    if q_first is not None:  # the given start first, the others only carried along
-        first = np.vstack([np.asarray(q_first, float)[None], first])
-    forward, backward = propagate(chain, lower, upper, [(poses, first), (poses[::-1], last)], tol)
-    backward = backward[::-1]
-    layers = [np.vstack([a, b]) for a, b in zip(forward, backward, strict=True)]
-    _hubs(chain, lower, upper, poses, layers, settings)
-    layers = [q[distinct(q, settings.cell)] for q in layers]
-    if q_first is not None:
-        layers[0] = np.asarray(q_first, float)[None]
-    return layers
-
-
 def _smallest(clear: BatchClearance, Q: NDArray, keep: float) -> NDArray:
     c = clear.clearances(Q, keep + 0.05)
     return np.minimum(c.obstacle, c.self)
-
-
-def _fill(
-    chain: PoeChain,
-    lower: NDArray,
-    upper: NDArray,
-    poses: NDArray,
-    keys: NDArray,
-    chosen: list[NDArray],
-    tol: Tolerances,
-) -> NDArray:
-    """Every waypoint's configuration: the keys' chosen ones, and between them each waypoint
-    from the joint-space interpolation of its two keys', put on its pose."""
-    N, n = len(poses), len(lower)
-    Q = np.empty((N, n))
-    K = np.asarray(chosen)
-    Q[keys] = K
-    fine = np.setdiff1d(np.arange(N), keys)
-    if fine.size:
-        k = np.searchsorted(keys, fine) - 1
-        t = ((fine - keys[k]) / (keys[k + 1] - keys[k]))[:, None]
-        seeds = (1.0 - t) * K[k] + t * K[k + 1]
-        Q[fine] = converge(chain, lower, upper, poses[fine], seeds, tol)[0]
-    return Q

@@ -11,7 +11,7 @@ once:
   that hold one pose: a step along the null space of the pose Jacobian, then back onto the pose,
   again and again. From a few IK solutions it gives many, evenly spread along their curves,
   where random restarts of an IK crowd around a few;
-- :func:`key_solutions` gives the solutions of some waypoints: the batched IK from random starts
+- :func:`walked_solutions` gives the solutions of some waypoints: the batched IK from random starts
   (:func:`~sclerp_qp.ik.batch_ik.batch_ik`), their self-motions, and the distinct ones kept.
 """
 
@@ -32,6 +32,10 @@ from ...ik.batch_ik import (
 )
 from ...robot.kinematic import Kinematic
 from ...robot.poe import PoeChain
+
+STALL = 0.9
+""":func:`converge` stops a row whose step leaves more than this share of its error (a joint
+pressed on its limit, a singularity)."""
 
 DISTINCT = 0.02
 """Solutions of one waypoint closer than this (rad or m, every joint) count as one."""
@@ -76,8 +80,9 @@ def converge(
     tol: Tolerances,
 ) -> tuple[NDArray, NDArray]:
     """Gauss-Newton steps from ``Q`` (S, n) to ``targets`` ((S, 4, 4) or one (4, 4)) inside the
-    limits; a row stops once within the tolerances or when a step no longer halves its error
-    (``|dp| + 0.1 |dω|``). Returns the configurations and which are within the tolerances."""
+    limits; a row stops once within the tolerances or when a step leaves more than
+    :data:`STALL` of its error (``|dp| + 0.1 |dω|``). Returns the configurations and which are
+    within the tolerances."""
     Q = np.array(Q, dtype=float)
     S = len(Q)
     targets = np.broadcast_to(targets, (S, 4, 4))
@@ -93,7 +98,7 @@ def converge(
         done = (ep <= tol.position) & (ew <= tol.orientation)
         hit[active] = done
         error = ep + 0.1 * ew
-        going = ~done & (error < 0.5 * previous[active])
+        going = ~done & (error < STALL * previous[active])
         previous[active] = error
         if k == tol.iterations or not going.any():
             break
@@ -216,19 +221,23 @@ def propagate(
 ) -> list[list[NDArray]]:
     """Carry configurations along pose sequences, all runs at once.
 
-    Each run is ``(poses (K, 4, 4), Q (M, n))`` with ``Q`` on ``poses[0]``; each step puts the
-    configurations of pose k on pose k + 1 (:func:`converge`), dropping those that lose it. The
-    runs have the same K. Returns, per run, the configurations at each of its poses.
+    Each run is ``(poses (K_r, 4, 4), Q (M, n))`` with ``Q`` on ``poses[0]``; each step puts the
+    configurations of pose k on pose k + 1 (:func:`converge`), dropping those that lose it, until
+    the run's last pose. Returns, per run, the configurations at each of its poses.
     """
-    K = len(runs[0][0])
+    K = max(len(poses) for poses, _ in runs)
     label = np.concatenate([np.full(len(Q), r) for r, (_, Q) in enumerate(runs)]).astype(np.intp)
     q = np.vstack([np.asarray(Q, dtype=float) for _, Q in runs])
-    targets = np.stack([poses for poses, _ in runs])  # (R, K, 4, 4)
+    lengths = np.array([len(poses) for poses, _ in runs])
     out = [[Q] for _, Q in runs]
     for k in range(1, K):
+        going = lengths[label] > k
+        q, label = q[going], label[going]
         if len(q):
-            q, hit = converge(chain, lower, upper, targets[label, k], q, tol)
+            targets = np.stack([runs[r][0][k] for r in label])
+            q, hit = converge(chain, lower, upper, targets, q, tol)
             q, label = q[hit], label[hit]
         for r in range(len(runs)):
-            out[r].append(q[label == r])
+            if lengths[r] > k:
+                out[r].append(q[label == r])
     return out

@@ -180,3 +180,21 @@ def test_the_whole_path_is_timed_through_its_waypoints(panda):
     traj = sq.time_parameterize(panda, result)
     assert traj.duration > 0.0 and not traj.stops  # through the waypoints, no stop at each
     assert np.allclose(traj.q[0], result.q[0]) and np.allclose(traj.q[-1], result.q[-1])
+
+
+def test_the_links_are_kept_apart_without_obstacles():
+    # a UR5e square whose placement starts in self-collision (the bundled arm's capsules): the
+    # free start must choose configurations whose links are apart, or fail saying so
+    from sclerp_qp.apps.bench.cartesian import SEED
+    from sclerp_qp.apps.bench.cartesian_paths import placement
+
+    robot = sq.robots.ur5e()
+    q_c, poses = placement(robot, "ur5e", "square", 0, SEED)
+    assert not path_validity(robot, [q_c], poses[:1])["self_collision"].holds
+    result = sq.plan_path(robot, poses)
+    assert result.min_self_clearance is not None and result.clearance == 0.0
+    validity = path_validity(robot, result.waypoint_q, poses)
+    if result.success:
+        assert validity.valid and result.min_self_clearance >= -1e-4
+    else:
+        assert result.failure is not None
