@@ -41,24 +41,54 @@ DAMPING = 1e-6
 """Levenberg-Marquardt damping of every solve."""
 
 
-def _loop(
-    robot: Robot, q0: NDArray, velocity_limit: bool
-) -> tuple[mink.Configuration, mink.FrameTask, list[mink.Limit], list[mink.Task]]:
-    """The stock loop's configuration at ``q0``, its FrameTask on the end-effector site, its
-    limits (ConfigurationLimit, and the per-row VelocityLimit) and the frozen scene joints."""
-    model = robot.model
-    configuration = mink.Configuration(model)
-    qpos = model.qpos0.copy()
-    qpos[robot.qpos_adr] = q0
-    configuration.update(qpos)
-    task = mink.FrameTask(robot.ee_site, "site", position_cost=1.0, orientation_cost=1.0)
-    limits: list[mink.Limit] = [mink.ConfigurationLimit(model)]
-    if velocity_limit:
-        speeds = np.asarray(robot.velocity_limits, dtype=float).tolist()
-        limits.append(mink.VelocityLimit(model, dict(zip(robot.names, speeds, strict=True))))
-    others = sorted(set(range(model.nv)) - {int(i) for i in robot.dof_adr})
-    constraints = [mink.DofFreezingTask(model, others)] if others else []
-    return configuration, task, limits, constraints
+class _Loop:
+    """The stock loop's mink objects: a configuration at ``q0``, the FrameTask on the
+    end-effector site, ConfigurationLimit (and the per-row VelocityLimit), the scene's joints
+    frozen; :meth:`step` is one ``solve_ik`` toward a pose and its integration."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        q0: NDArray,
+        velocity_limit: bool,
+        dt: float,
+        solver: str,
+        damping: float,
+    ) -> None:
+        model = robot.model
+        self.robot, self.dt, self.solver, self.damping = robot, dt, solver, damping
+        self.configuration = mink.Configuration(model)
+        qpos = model.qpos0.copy()
+        qpos[robot.qpos_adr] = q0
+        self.configuration.update(qpos)
+        self.task = mink.FrameTask(robot.ee_site, "site", position_cost=1.0, orientation_cost=1.0)
+        self.limits: list[mink.Limit] = [mink.ConfigurationLimit(model)]
+        if velocity_limit:
+            speeds = np.asarray(robot.velocity_limits, dtype=float).tolist()
+            self.limits.append(
+                mink.VelocityLimit(model, dict(zip(robot.names, speeds, strict=True)))
+            )
+        others = sorted(set(range(model.nv)) - {int(i) for i in robot.dof_adr})
+        self.constraints = [mink.DofFreezingTask(model, others)] if others else []
+
+    def step(self, T: NDArray) -> NDArray | None:
+        """One solve toward the pose ``T`` and its integration: the robot's new joint values,
+        or None if the QP had no solution."""
+        self.task.set_target(mink.SE3.from_matrix(T))
+        try:
+            v = mink.solve_ik(
+                self.configuration,
+                [self.task],
+                self.dt,
+                solver=self.solver,
+                damping=self.damping,
+                limits=self.limits,
+                constraints=self.constraints,
+            )
+        except mink.NoSolutionFound:
+            return None
+        self.configuration.integrate_inplace(v, self.dt)
+        return self.configuration.q[self.robot.qpos_adr].copy()
 
 
 class StockPath(NamedTuple):
@@ -111,32 +141,20 @@ def stock_mink_path(
     q0 = robot.check_q(q_start, "q_start")
     dt = max_step / float(np.max(robot.velocity_limits))
 
-    configuration, task, limits, constraints = _loop(robot, q0, velocity_limit)
+    loop = _Loop(robot, q0, velocity_limit, dt, solver, damping)
     motion = ScrewMotion.between(robot.fk(q0), T_goal)
     taus = np.concatenate([np.arange(1, targets + 1) / targets, np.ones(settle)])
-    poses = motion.at(taus)
     rows = [q0.copy()]
     solves, failed = 0, False
-    for T in poses:
+    for T in motion.at(taus):
         solves += 1
-        task.set_target(mink.SE3.from_matrix(T))
-        try:
-            v = mink.solve_ik(
-                configuration,
-                [task],
-                dt,
-                solver=solver,
-                damping=damping,
-                limits=limits,
-                constraints=constraints,
-            )
-        except mink.NoSolutionFound:
+        q = loop.step(T)
+        if q is None:
             failed = True
             break
-        configuration.integrate_inplace(v, dt)
-        rows.append(configuration.q[robot.qpos_adr].copy())
+        rows.append(q)
     seconds = time.perf_counter() - t0
-    return StockPath(np.array(rows), seconds, solves, failed, configuration.q.copy())
+    return StockPath(np.array(rows), seconds, solves, failed, loop.configuration.q.copy())
 
 
 SETTLE_PER_WAYPOINT = 3
@@ -189,29 +207,17 @@ def stock_mink_waypoints(
     t0 = time.perf_counter()
     q0 = robot.check_q(q_start, "q_start")
     dt = max_step / float(np.max(robot.velocity_limits))
-    configuration, task, limits, constraints = _loop(robot, q0, True)
+    loop = _Loop(robot, q0, True, dt, solver, damping)
     rows, index = [q0.copy()], []
     solves, failed = 0, False
     for i, T in enumerate(np.asarray(poses, dtype=float)):
-        task.set_target(mink.SE3.from_matrix(T))
         extra = approach if i == 0 else settle
         for k in range(extra + 1):
             solves += 1
-            try:
-                v = mink.solve_ik(
-                    configuration,
-                    [task],
-                    dt,
-                    solver=solver,
-                    damping=damping,
-                    limits=limits,
-                    constraints=constraints,
-                )
-            except mink.NoSolutionFound:
+            q = loop.step(T)
+            if q is None:
                 failed = True
                 break
-            configuration.integrate_inplace(v, dt)
-            q = configuration.q[robot.qpos_adr].copy()
             rows.append(q)
             T_q = robot.fk(q)
             dp = float(np.linalg.norm(T_q[:3, 3] - T[:3, 3]))
