@@ -27,3 +27,23 @@ settings.load_profile(
 def baxter() -> sq.Robot:
     """The seed's Baxter arm, shared by every test that only reads it."""
     return sq.robots.baxter()
+
+
+class CountingRow:
+    """A row QP that counts its solves (as a plan's budget does)."""
+
+    def __init__(self, row) -> None:
+        self.row, self.solves = row, 0
+
+    def solve(self, *args):
+        self.solves += 1
+        return self.row.solve(*args)
+
+    def inequalities(self, q):
+        return self.row.inequalities(q)
+
+
+@pytest.fixture(scope="session")
+def counting_row():
+    """:class:`CountingRow`: wrap a row QP to count its solves."""
+    return CountingRow

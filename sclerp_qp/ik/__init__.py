@@ -5,7 +5,7 @@
   objective, the same numbers as mink's tasks.
 - :mod:`~sclerp_qp.ik.weights` (:class:`QpWeights`), :mod:`~sclerp_qp.ik.solvers` (DAQP called
   directly, other qpsolvers backends).
-- :mod:`~sclerp_qp.ik.qp`: the former world-frame row QP ``qp_step``.
+- :mod:`~sclerp_qp.ik.pose_loop`: the one loop that drives ``q`` to a pose (row QP after row QP).
 - :mod:`~sclerp_qp.ik.multistart`: goal configurations inside the limits.
 - :mod:`~sclerp_qp.ik.batch_ik`: many IK problems at once inside the limits (damped least
   squares on the product of exponentials), for the screw's reach.

@@ -11,14 +11,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
-import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from ..geometry.se3 import ORIENTATION_WEIGHT, pose_error
+from ..geometry.se3 import ORIENTATION_WEIGHT
 from ..robot.kinematic import Kinematic
 from ..robot.poe import poe_chain
 from .batch_ik import batch_ik
+from .pose_loop import RowBox, Stall, Tolerance, drive
 from .row_qp import RowQP
 from .weights import QpWeights
 
@@ -52,29 +52,7 @@ class IkSolution:
 
 _STALL = 10
 _IK_WEIGHTS = QpWeights(position=1.0, orientation=0.5, damping=1e-5, posture=0.0)
-_MAX_TRANSLATION, _MAX_ROTATION = 0.2, 0.5
-
-
-def _toward(T: NDArray, T_goal: NDArray, e: NDArray, ep: float, ew: float) -> NDArray:
-    """``T_goal``, or a pose at most 0.2 m and 0.5 rad from ``T`` toward it.
-
-    ``e = [dp; ω]`` is the world-frame error from ``T`` to ``T_goal`` (norms ``ep``, ``ew``); the
-    pose moves ``T``'s position by the clipped ``dp`` and turns its rotation by the clipped ``ω``.
-    """
-    s_p = min(1.0, _MAX_TRANSLATION / max(ep, 1e-12))
-    s_w = min(1.0, _MAX_ROTATION / max(ew, 1e-12))
-    if s_p >= 1.0 and s_w >= 1.0:
-        return T_goal
-    T_step = np.eye(4)
-    T_step[:3, 3] = T[:3, 3] + s_p * e[:3]
-    if s_w >= 1.0:
-        T_step[:3, :3] = T_goal[:3, :3]
-    else:
-        quat, turn = np.empty(4), np.empty(9)
-        mujoco.mju_axisAngle2Quat(quat, e[3:] / ew, s_w * ew)
-        mujoco.mju_quat2Mat(turn, quat)
-        T_step[:3, :3] = turn.reshape(3, 3) @ T[:3, :3]
-    return T_step
+_MAX_MOVE = 0.5  # the most a joint moves in one IK iteration (rad or m)
 
 
 def pose_ik(
@@ -89,11 +67,11 @@ def pose_ik(
     patience: int = _STALL,
     row_qp: RowQP | None = None,
 ) -> IkSolution:
-    """Iterate the QP from ``q_init`` until ``T_world_ee(q)`` reaches ``T_goal`` or progress stops.
+    """Iterate the row QP from ``q_init`` until ``T_world_ee(q)`` reaches ``T_goal`` or stalls.
 
-    Each iteration moves at most 0.5 rad (or m) a joint and targets a pose at most 0.2 m and
-    0.5 rad from the current one toward ``T_goal``, which keeps the linearisation honest far from
-    the goal.
+    :func:`~sclerp_qp.ik.pose_loop.drive`: each iteration moves at most 0.5 rad (or m) a joint
+    and targets a pose at most 0.2 m and 0.5 rad from the current one toward ``T_goal``, which
+    keeps the linearisation honest far from the goal.
 
     Args:
         robot: The robot.
@@ -101,7 +79,7 @@ def pose_ik(
         q_init: The starting configuration.
         position_tolerance: Stop below this position error (m).
         orientation_tolerance: Stop below this orientation error (rad).
-        max_iterations: The iteration budget.
+        max_iterations: The most row QP solves.
         within_limits: Keep every iterate inside ``[lower, upper]``; False solves without limits
             (to tell a goal beyond reach from one that only the limits forbid).
         solver: The QP backend.
@@ -115,28 +93,19 @@ def pose_ik(
     row = RowQP(robot, _IK_WEIGHTS, solver) if row_qp is None else row_qp  # type: ignore[arg-type]
     lower = robot.lower if within_limits else np.full(robot.n, -np.inf)
     upper = robot.upper if within_limits else np.full(robot.n, np.inf)
-    q = np.clip(q_init, lower, upper)
-    best, best_error, stalled = None, np.inf, 0
-    for _ in range(max_iterations):
-        T = robot.kinematics(q)[0]
-        e = pose_error(T, T_goal)
-        ep, ew = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
-        error = ep + ORIENTATION_WEIGHT * ew
-        stalled = 0 if error < 0.99 * best_error else stalled + 1
-        if best is None or error < best_error:  # an overflowing error (inf) is still an iterate
-            best, best_error = IkSolution(q.copy(), ep, ew), error
-        if ep <= position_tolerance and ew <= orientation_tolerance:
-            break
-        if stalled >= patience:  # pinned against the limits: this start will not get there
-            break
-        lb = np.maximum(lower - q, -0.5)
-        ub = np.minimum(upper - q, 0.5)
-        dq = row.solve(q, _toward(T, T_goal, e, ep, ew), lb, ub)
-        if dq is None or np.abs(dq).max() < 1e-12:
-            break
-        q = np.clip(q + dq, lower, upper)
-    assert best is not None
-    return best
+    got = drive(
+        row,
+        robot.kinematics,
+        np.clip(q_init, lower, upper),
+        T_goal,
+        Tolerance(position_tolerance, orientation_tolerance),
+        lambda q: RowBox.around(q, lower, upper, _MAX_MOVE),
+        max_iterations,
+        stall=Stall(0.99, patience),
+        far=True,
+        keep_best=True,
+    )
+    return IkSolution(got.q.copy(), got.position_error, got.orientation_error)
 
 
 def goal_configurations(
@@ -198,9 +167,7 @@ def solve_from(
     attempts = []
     row = RowQP(robot, _IK_WEIGHTS, solver)  # type: ignore[arg-type]
     for q0 in starts:
-        sol = pose_ik(
-            robot, T_goal, q0, 0.1 * tol[0], 0.1 * tol[1], solver=solver, row_qp=row, **ik
-        )
+        sol = pose_ik(robot, T_goal, q0, *Tolerance(*tol).final, solver=solver, row_qp=row, **ik)
         attempts.append(sol)
         if _add_distinct(sol, solutions, tol) and len(solutions) >= enough:
             break
@@ -242,8 +209,7 @@ def _solve_batched(
         chain,
         np.broadcast_to(T_goal, (len(starts), 4, 4)),
         starts,
-        0.1 * tol[0],
-        0.1 * tol[1],
+        *Tolerance(*tol).final,
         max_iterations=BATCH_ITERATIONS,
         patience=20,
     )

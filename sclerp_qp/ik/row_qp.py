@@ -23,11 +23,10 @@ where ``(H, c)`` sums the tasks' ``compute_qp_objective`` and ``(G, h)`` stacks 
   write as the rows ``[I; -I] dq <= [hi; -lo]``; here they are the QP's simple bounds.
 
 mink's task costs multiply the residual, so ``QpWeights`` keeps its meaning: the objective is
-``½|W(J dq + e)|² + ½ λ|dq|² + ½ w_p|dq - posture|²`` with ``W = diag(w_pos I, w_ori I)``, as
-:func:`~sclerp_qp.ik.qp.qp_step` had it. What changes is the frame error: mink's is the
-body-frame right-minus ``log(T_world_ee^-1 T_target)`` with its exact Jacobian (see
-:mod:`~sclerp_qp.ik.fast_row`), where ``qp_step`` used the world-frame ``[dp; log(R_t R^T)]``
-and the point Jacobian. Both vanish at the target and agree to first order near it.
+``½|W(J dq + e)|² + ½ λ|dq|² + ½ w_p|dq - posture|²`` with ``W = diag(w_pos I, w_ori I)`` and
+mink's frame error, the body-frame right-minus ``log(T_world_ee^-1 T_target)`` with its exact
+Jacobian (see :mod:`~sclerp_qp.ik.fast_row`). It is the planner's only row step: the tracker, the
+repairs, the goal IK and the path optimiser's polish all solve it.
 
 Paths: without user tasks the objective is assembled by hand
 (:class:`~sclerp_qp.ik.fast_row.FastRowObjective`, the same numbers as mink's tasks), and

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple, Protocol
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -12,30 +12,13 @@ from ..errors import InvalidInputError
 from ..ik.collision import ObstacleAvoidance
 from ..ik.collision_limit import CollisionLimit
 from ..ik.multistart import GoalSearch
+from ..ik.pose_loop import RowBox, RowSolver, Tolerance
 from ..ik.row_qp import RowQP
 from ..ik.weights import QpWeights
 from ..robot.kinematic import Kinematic
 from .diagnostics import BranchExit, ForcedDeviation
 from .options import PlanOptions, ProgressCallback
 from .result import Repair
-
-
-class RowSolver(Protocol):
-    """The differential-IK QP of one row (see :class:`sclerp_qp.ik.row_qp.RowQP`)."""
-
-    def solve(
-        self,
-        q: NDArray,
-        T_target: NDArray,
-        lo: NDArray,
-        hi: NDArray,
-        posture: NDArray | None = None,
-        weights: QpWeights | None = None,
-        origin: NDArray | None = None,
-    ) -> NDArray | None: ...
-
-    def inequalities(self, q: NDArray) -> tuple[NDArray, NDArray] | None: ...
-
 
 PLAN_BUDGET = 4
 """A ``qp`` plan spends at most ``PLAN_BUDGET * max_iterations`` QP solves over all its attempts."""
@@ -89,13 +72,6 @@ class BudgetedRow:
         return self.row.inequalities(q)
 
 
-class RowBox(NamedTuple):
-    """The joint box of one row: the limits intersected with the step bound around the row."""
-
-    lo: NDArray
-    hi: NDArray
-
-
 class Bounds(NamedTuple):
     """The joint limits (a hair inside) and the per-row step bound of a plan."""
 
@@ -125,7 +101,7 @@ class Bounds(NamedTuple):
 
     def box(self, q: NDArray) -> RowBox:
         """The box of the row after ``q``: the limits intersected with the step around ``q``."""
-        return RowBox(np.maximum(self.lower, q - self.step), np.minimum(self.upper, q + self.step))
+        return RowBox.around(q, self.lower, self.upper, self.step)
 
 
 @dataclass(frozen=True)
@@ -166,6 +142,11 @@ class PlanContext:
         bounds = Bounds.of(robot, opts.max_step)
         return cls(robot, opts, bounds, budgeted, guarded=bool(limits), progress=progress)
 
+    @property
+    def tolerance(self) -> Tolerance:
+        """The plan's position and orientation tolerances (its ``final`` one ends a path)."""
+        return Tolerance(self.opts.position_tolerance, self.opts.orientation_tolerance)
+
     def admissible(self, q: NDArray) -> bool:
         """True if ``q`` satisfies the extra rows with ``dq = 0`` (e.g. keeps its clearance)."""
         rows = self.row.inequalities(q)
@@ -173,8 +154,9 @@ class PlanContext:
 
 
 @dataclass
-class Outcome:
-    """What a method hands to the result: its rows and its own account of them."""
+class Draft:
+    """What a method (``qp`` or ``pinv``) hands to the result: its rows and its own account of
+    them, a draft that ``_result`` checks by forward kinematics before anything is reported."""
 
     rows: list[NDArray]
     iterations: int

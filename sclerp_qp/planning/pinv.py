@@ -18,7 +18,7 @@ from ..geometry.screw import get_schedule, screw_distance
 from ..geometry.se3 import pose_error
 from ..geometry.so3 import hat
 from ..robot.kinematic import Kinematic
-from .context import Outcome
+from .context import Draft
 from .options import PlanOptions
 
 DIVERGENCE_STEP = np.pi
@@ -64,7 +64,7 @@ def _gamma(A: NDArray) -> NDArray:
     return np.concatenate([p, Q])
 
 
-def plan_pinv(robot: Kinematic, q0: NDArray, T_goal: NDArray, opts: PlanOptions) -> Outcome:
+def plan_pinv(robot: Kinematic, q0: NDArray, T_goal: NDArray, opts: PlanOptions) -> Draft:
     """The seed's steps 0-7; limits are not enforced (the result checks them).
 
     The iteration stops as diverged when a row would move a joint farther than
@@ -80,7 +80,7 @@ def plan_pinv(robot: Kinematic, q0: NDArray, T_goal: NDArray, opts: PlanOptions)
     rows = [q.copy()]
     for _ in range(opts.max_iterations):
         if close(T, T_goal, opts):
-            return Outcome(rows, len(rows) - 1)
+            return Draft(rows, len(rows) - 1)
         A = _dq_from_transform(T)
         A_next = _dq_mul(A, _dq_exp(tau * _dq_log(_dq_mul(_dq_conj(A), A_f))))
         gamma, gamma_next = _gamma(A), _gamma(A_next)
@@ -90,20 +90,20 @@ def plan_pinv(robot: Kinematic, q0: NDArray, T_goal: NDArray, opts: PlanOptions)
             dq = pinv_step(robot.kinematics(q)[1], gamma, gamma_next, opts.beta)
         if not (np.all(np.isfinite(dq)) and np.isfinite(tau)):
             note = f"the pseudo-inverse step diverged at row {len(rows)} (non-finite values)"
-            return Outcome(rows, len(rows) - 1, note=note, diverged=True)
+            return Draft(rows, len(rows) - 1, note=note, diverged=True)
         j = int(np.argmax(np.abs(dq)))
         if abs(dq[j]) > DIVERGENCE_STEP:
             note = (
                 f"the pseudo-inverse step diverged at row {len(rows)}: joint {robot.names[j]!r} "
                 f"would move {dq[j]:.3g} in one row (more than {DIVERGENCE_STEP:.4g})"
             )
-            return Outcome(rows, len(rows) - 1, note=note, diverged=True)
+            return Draft(rows, len(rows) - 1, note=note, diverged=True)
         q = q + dq
         step = screw_distance(T, _dq_to_transform(A_next))
         T = robot.kinematics(q)[0]
         rows.append(q.copy())
         tau = schedule.next_tau(tau, screw_distance(T, T_goal), initial, step)
-    return Outcome(rows, len(rows) - 1, exhausted=not close(T, T_goal, opts))
+    return Draft(rows, len(rows) - 1, exhausted=not close(T, T_goal, opts))
 
 
 def close(T: NDArray, T_goal: NDArray, opts: PlanOptions) -> bool:

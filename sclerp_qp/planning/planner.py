@@ -31,7 +31,7 @@ from ..ik.collision import ObstacleAvoidance, blocked_message
 from ..ik.multistart import GoalSearch, find_goal_configurations, pose_ik
 from ..robot.kinematic import Kinematic, check_kinematic
 from ..robot.obstacles import check_obstacles
-from .context import PLAN_BUDGET, BudgetExhausted, Outcome, PlanContext
+from .context import PLAN_BUDGET, BudgetExhausted, Draft, PlanContext
 from .diagnostics import Diagnosis, diagnose
 from .evaluate import evaluate_path
 from .joint_line import joint_line
@@ -187,19 +187,19 @@ def _check_start(robot: Kinematic, q_start: ArrayLike) -> NDArray:
 # --- qp: track the screw, repair where the limits block it -------------------------------------
 
 
-def _plan_qp(ctx: PlanContext, q0: NDArray, T_goal: NDArray) -> Outcome:
+def _plan_qp(ctx: PlanContext, q0: NDArray, T_goal: NDArray) -> Draft:
     """Track the screw from ``q0``; repair (see the module docstring) where the limits block it."""
     opts = ctx.opts
     T_start = ctx.robot.kinematics(q0)[0]
     first = track(ctx, q0, T_start, T_goal)
     iterations = first.iterations
     if first.done:
-        return Outcome(first.rows, iterations)
+        return Draft(first.rows, iterations)
     note = f"the screw path is blocked at tau = {first.tau:.3f}"
     if not opts.repair or not opts.repairs:
         note += " (repair disabled)"
-        return Outcome(first.rows, iterations, note=note, exhausted=first.exhausted)
-    spent = Outcome(first.rows, PLAN_BUDGET * opts.max_iterations, exhausted=True)
+        return Draft(first.rows, iterations, note=note, exhausted=first.exhausted)
+    spent = Draft(first.rows, PLAN_BUDGET * opts.max_iterations, exhausted=True)
     if first.exhausted and getattr(ctx.row, "exhausted", False):
         return spent
     try:
@@ -210,7 +210,7 @@ def _plan_qp(ctx: PlanContext, q0: NDArray, T_goal: NDArray) -> Outcome:
 
 def _repair(
     ctx: PlanContext, q0: NDArray, T_start: NDArray, T_goal: NDArray, first: Track, note: str
-) -> Outcome:
+) -> Draft:
     """Repair the blocked ``first`` track (see the module docstring)."""
     opts, iterations = ctx.opts, first.iterations
 
@@ -229,14 +229,14 @@ def _repair(
     solutions, closest = search.solutions, search.closest
     if not solutions:
         if ctx.guarded:
-            return Outcome(first.rows, iterations, note=note, search=search)
+            return Draft(first.rows, iterations, note=note, search=search)
         line = joint_line(q_stuck, closest.q, ctx.bounds.step, opts.max_iterations)
         rows = first.rows + line[1:]
-        return Outcome(rows, iterations, Repair.JOINT_SPACE, note, search)
+        return Draft(rows, iterations, Repair.JOINT_SPACE, note, search)
     solutions = [s for s in solutions if ctx.admissible(s.q)]
     if not solutions:
         note += "; every goal configuration found violates the extra constraints (obstacles)"
-        return Outcome(first.rows, iterations, note=note)
+        return Draft(first.rows, iterations, note=note)
 
     solutions.sort(key=lambda s: float(np.abs(s.q - q0).max()))
     problem = RepairProblem(ctx, q0, T_start, T_goal, first, solutions)
@@ -245,7 +245,7 @@ def _repair(
     best = chosen.best
     if best is None:
         note += "; no repair reached the goal"
-        return Outcome(first.rows, iterations, note=note, exhausted=first.exhausted)
+        return Draft(first.rows, iterations, note=note, exhausted=first.exhausted)
     best_note = _joined(note, best.note) if best.note else ""
     found = Diagnosis(None, None)
     if not chosen.on_screw:
@@ -262,7 +262,7 @@ def _repair(
         )
         for sentence in found.sentences():
             best_note = _joined(best_note, sentence) if best_note else sentence
-    return Outcome(
+    return Draft(
         best.rows,
         iterations,
         best.repair,
@@ -277,7 +277,7 @@ def _repair(
 
 def _result(
     robot: Kinematic,
-    out: Outcome,
+    out: Draft,
     T_goal: NDArray,
     method: str,
     opts: PlanOptions,

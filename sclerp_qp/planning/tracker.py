@@ -1,29 +1,32 @@
 """The screw tracker: rows along ``T(tau) = sclerp(T_start, T_goal, tau)``, each a row QP.
 
 Each row targets the next tau; up to four QP solves (the row's displacement bounded by the
-per-joint step) drive the pose error within the tolerances (a third of them at the goal). A target
-that cannot be reached halves the tau increment and is retried from the same row; six halvings
-mean the screw is blocked there. The repairs (:mod:`.repairs`) reuse the pieces: :func:`reach`
-(one row) and :func:`converge` (rows onto a fixed pose), beside
-:func:`~.joint_line.joint_line`.
+per-joint step, :func:`~sclerp_qp.ik.pose_loop.drive`) bring the pose within the tolerances
+(their final margin at the goal). A target that cannot be reached halves the tau increment and
+is retried from the same row; six halvings mean the screw is blocked there. The repairs
+(:mod:`.repairs`) reuse :func:`converge` (rows onto a fixed pose).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..geometry.screw import ScrewMotion, screw_distance
-from ..geometry.se3 import ORIENTATION_WEIGHT, point_jacobian, pose_error
+from ..geometry.se3 import point_jacobian
+from ..ik.pose_loop import Posture, RowBox, drive
+from ..ik.pose_loop import converge as converge_rows
 from ..ik.weights import QpWeights
-from .context import BudgetExhausted, PlanContext, RowBox
+from .context import BudgetExhausted, PlanContext
 from .options import Progress
 
 ESCAPES = 6
 """Escape rows a blocked, steered tracker may take before it gives up."""
+
+ROW_SOLVES = 4
+"""The most row QP solves of one row toward its target."""
 
 MAX_SCREW_ROWS = 10**6
 """The most rows :func:`screw_rows` plans along one screw (a goal absurdly far away)."""
@@ -42,16 +45,6 @@ class Track:
     def done(self) -> bool:
         """True if the rows reach the goal."""
         return self.tau >= 1.0
-
-
-class Row(NamedTuple):
-    """One row's attempt: the configuration, whether it reached the target, and its cost."""
-
-    q: NDArray
-    ok: bool
-    solves: int
-    error_before: float
-    error_after: float
 
 
 def screw_rows(T_start: NDArray, T_goal: NDArray) -> int:
@@ -81,8 +74,7 @@ def track(
     (:class:`~.context.BudgetedRow`) ends it as ``exhausted``.
     """
     opts = ctx.opts
-    tol_path = (opts.position_tolerance, opts.orientation_tolerance)
-    tol_goal = (0.3 * opts.position_tolerance, 0.3 * opts.orientation_tolerance)
+    tol = ctx.tolerance
     motion = ScrewMotion.between(T_start, T_goal)
     dtau_max = 1.0 / screw_rows(T_start, T_goal)
     dtau, escapes = dtau_max, 0
@@ -100,16 +92,28 @@ def track(
             tau_next = min(1.0, tau + dtau)
             box = ctx.bounds.box(q)
             T_target = motion.at(tau_next)
-            tol = tol_goal if tau_next >= 1.0 else tol_path
-            row = reach(ctx, q, T_target, box, tol, q_goal)
-            if not row.ok and q_goal is not None:
-                row = reach(ctx, q, T_target, box, tol, None)
-            iterations += max(1, row.solves)
-            if row.ok:
+            row_tol = tol.final if tau_next >= 1.0 else tol
+            posture = None if q_goal is None else _steer(ctx, q, box, q_goal)
+            row = drive(
+                ctx.row,
+                ctx.robot.kinematics,
+                q,
+                T_target,
+                row_tol,
+                box,
+                ROW_SOLVES,
+                posture=posture,
+            )
+            solves = row.solves
+            if not row.reached and q_goal is not None:
+                row = drive(ctx.row, ctx.robot.kinematics, q, T_target, row_tol, box, ROW_SOLVES)
+                solves += row.solves
+            iterations += max(1, solves)
+            if row.reached:
                 q, tau = row.q, tau_next
                 rows.append(q.copy())
                 dtau, escapes = min(dtau_max, 1.5 * dtau), 0
-            elif escapes and row.error_after < 0.9 * row.error_before:
+            elif escapes and row.error < 0.9 * row.error_before:
                 q = row.q  # off the screw after an escape: a row that closes part of the gap
                 rows.append(q.copy())
             elif dtau > dtau_max / 64.0:
@@ -126,46 +130,17 @@ def track(
     return Track(rows, tau, iterations, exhausted=tau < 1.0 and iterations >= opts.max_iterations)
 
 
-def reach(
-    ctx: PlanContext,
-    q_row: NDArray,
-    T_target: NDArray,
-    box: RowBox,
-    tol: tuple[float, float],
-    q_goal: NDArray | None,
-    weights: QpWeights | None = None,
-    max_solves: int = 4,
-) -> Row:
-    """Drive ``T_world_ee`` to ``T_target`` within the row's box; ok if within ``tol``.
+def _steer(ctx: PlanContext, q_row: NDArray, box: RowBox, q_goal: NDArray) -> Posture:
+    """The posture of a row steered toward ``q_goal``: the null-space part of the way there,
+    scaled to half the row's box so that the box rarely binds (where it binds, the posture would
+    bias the task, and the tracker retries without it)."""
+    half = 0.5 * np.minimum(box.hi - q_row, q_row - box.lo).min()
 
-    With ``q_goal`` the posture reference is the null-space part of the way to ``q_goal``, scaled
-    to half the row's box so that the box rarely binds (where it binds, the posture would bias
-    the task, and the caller retries without it).
-    """
-    weights = weights or ctx.opts.weights
-    q = q_row
-    error_before = error = np.inf
-    for k in range(max_solves + 1):
-        T, J_s = ctx.robot.kinematics(q)
-        e = pose_error(T, T_target)
-        ep, ew = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
-        error, previous = ep + ORIENTATION_WEIGHT * ew, error
-        if k == 0:
-            error_before = error
-        if ep <= tol[0] and ew <= tol[1]:
-            return Row(q, True, k, error_before, error)
-        if k == max_solves or error > 0.5 * previous:  # the box binds: more solves won't help
-            break
-        posture = None
-        if q_goal is not None:
-            r = null_space(point_jacobian(T, J_s), weights) @ (q_goal - q)
-            half = 0.5 * np.minimum(box.hi - q_row, q_row - box.lo).min()
-            posture = r * min(1.0, half / max(np.abs(r).max(), 1e-12))
-        dq = ctx.row.solve(q, T_target, box.lo - q, box.hi - q, posture, weights, q_row)
-        if dq is None:
-            return Row(q, False, k + 1, error_before, error)
-        q = np.clip(q + dq, box.lo, box.hi)
-    return Row(q, False, max_solves, error_before, error)
+    def posture(q: NDArray, T: NDArray, J_s: NDArray) -> NDArray:
+        r = null_space(point_jacobian(T, J_s), ctx.opts.weights) @ (q_goal - q)
+        return r * min(1.0, half / max(np.abs(r).max(), 1e-12))
+
+    return posture
 
 
 def self_motion(
@@ -213,19 +188,19 @@ def escape(
 def converge(
     ctx: PlanContext, rows: list[NDArray], T_goal: NDArray, iterations: int, max_rows: int
 ) -> Track:
-    """Append rows from ``rows[-1]`` that converge on ``T_goal`` (a third of the tolerances)."""
-    tol = (0.3 * ctx.opts.position_tolerance, 0.3 * ctx.opts.orientation_tolerance)
-    q = rows[-1]
-    for _ in range(max_rows):
-        row = reach(ctx, q, T_goal, ctx.bounds.box(q), tol, None)
-        iterations += row.solves
-        if row.solves == 0:
-            return Track(rows, 1.0, iterations)
-        q = row.q
-        rows.append(q.copy())
-        if row.ok:
-            return Track(rows, 1.0, iterations)
-    return Track(rows, 0.0, iterations)
+    """Append rows from ``rows[-1]`` that converge on ``T_goal`` (:func:`~sclerp_qp.ik.pose_loop.
+    converge` at the final tolerance)."""
+    more, solves, reached = converge_rows(
+        ctx.row,
+        ctx.robot.kinematics,
+        rows[-1],
+        T_goal,
+        ctx.tolerance.final,
+        ctx.bounds.box,
+        max_rows,
+        ROW_SOLVES,
+    )
+    return Track(rows + more, 1.0 if reached else 0.0, iterations + solves)
 
 
 def null_space(J: NDArray, weights: QpWeights) -> NDArray:

@@ -10,6 +10,8 @@ from pathlib import Path
 import mink
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import sclerp_qp
 from sclerp_qp.geometry.so3 import (
@@ -99,3 +101,34 @@ def test_left_jacobian_inverse_inverts_the_left_jacobian():
                 + (theta - np.sin(theta)) / theta**3 * P @ P
             )
         np.testing.assert_allclose(J_inv @ J, np.eye(3), atol=1e-8)
+
+
+def _rodrigues(w):
+    theta = np.linalg.norm(w)
+    if theta == 0.0:
+        return np.eye(3)
+    K = hat(w / theta)
+    return np.eye(3) + np.sin(theta) * K + (1 - np.cos(theta)) * K @ K
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.floats(-1, 1), min_size=3, max_size=3),
+    st.floats(0.0, np.pi),
+)
+def test_rotation_vector_inverts_rodrigues(axis, angle):
+    u = np.array(axis)
+    if np.linalg.norm(u) < 1e-3:
+        return
+    w = angle * u / np.linalg.norm(u)
+    got = rotation_vector(_rodrigues(w))
+    np.testing.assert_allclose(_rodrigues(got), _rodrigues(w), atol=1e-9)
+    assert abs(np.linalg.norm(got) - angle) < 1e-7
+
+
+@pytest.mark.parametrize("angle", [np.pi, np.pi - 1e-7, np.pi - 1e-5])
+def test_rotation_vector_near_pi(angle):
+    u = np.array([0.3, -0.5, 0.81])
+    u /= np.linalg.norm(u)
+    got = rotation_vector(_rodrigues(angle * u))
+    np.testing.assert_allclose(_rodrigues(got), _rodrigues(angle * u), atol=1e-9)

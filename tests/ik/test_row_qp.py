@@ -12,13 +12,9 @@ import pytest
 import sclerp_qp as sq
 from sclerp_qp.apps.obstacle_scene import obstacle_task, scene_file
 from sclerp_qp.errors import InvalidInputError, UnknownChoiceError
-from sclerp_qp.geometry.se3 import point_jacobian, pose_error
 from sclerp_qp.ik.collision import SAFETY_MARGIN, ObstacleAvoidance
 from sclerp_qp.ik.collision_limit import CollisionLimit
 from sclerp_qp.ik.fast_row import frame_error_jacobian, wxyz_xyz
-from sclerp_qp.ik.qp import QpWeights as QpWeightsFromQp
-from sclerp_qp.ik.qp import check_solver as check_solver_from_qp
-from sclerp_qp.ik.qp import qp_step
 from sclerp_qp.ik.row_qp import RowQP
 from sclerp_qp.ik.weights import QpWeights
 
@@ -162,21 +158,6 @@ def test_fast_error_and_jacobian_are_minks_and_match_finite_differences(name):
         step[j] = h
         fd = _mink_error(robot, q + step, T_target)[0] - _mink_error(robot, q - step, T_target)[0]
         np.testing.assert_allclose(fd / (2 * h), J[:, j], atol=1e-6)
-
-
-def test_mink_step_differs_from_the_world_frame_qp_step():
-    robot = sq.robots.panda()
-    q = np.clip(np.full(robot.n, 0.3), robot.lower, robot.upper)
-    T_target = robot.fk(q + 0.02)
-    weights = QpWeights(damping=1e-9, posture=0.0)
-    box = (-np.ones(robot.n), np.ones(robot.n))
-    dq = RowQP(robot, weights).solve(q, T_target, *box)
-    T, J_s = robot.kinematics(q)
-    old = qp_step(point_jacobian(T, J_s), pose_error(T, T_target), *box, weights)
-    before = np.linalg.norm(_mink_error(robot, q, T_target)[0])
-    assert np.linalg.norm(_mink_error(robot, q + dq, T_target)[0]) < 0.1 * before
-    assert np.linalg.norm(_mink_error(robot, q + old, T_target)[0]) < 0.1 * before
-    assert np.abs(dq - old).max() > 1e-5  # two different Gauss-Newton steps
 
 
 def test_strided_and_integer_boxes_give_the_same_row():
@@ -350,11 +331,6 @@ def test_task_and_limit_types_and_shapes_are_checked():
         RowQP(robot).solve(q, robot.fk(q), -np.ones(6), np.ones(7))
     with pytest.raises(InvalidInputError, match="T_target must be 4x4"):
         RowQP(robot).solve(q, np.eye(3), -np.ones(7), np.ones(7))
-
-
-def test_weights_and_solver_stay_importable_from_ik_qp():
-    assert QpWeightsFromQp is QpWeights
-    assert check_solver_from_qp("daqp") == "daqp"
 
 
 # --- frozen joints -------------------------------------------------------------------------------

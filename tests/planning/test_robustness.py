@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import sclerp_qp as sq
-from sclerp_qp.ik.qp import QpWeights
+from sclerp_qp.ik.weights import QpWeights
 from sclerp_qp.planning.context import MIN_JOINT_STEP
 from sclerp_qp.planning.joint_line import joint_line
 from sclerp_qp.planning.pinv import DIVERGENCE_STEP

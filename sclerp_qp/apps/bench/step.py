@@ -10,8 +10,6 @@ from ``q`` (the kinematics at ``q`` included):
   ``FrameTask``, ``DampingTask``, ``ConfigurationLimit`` and ``VelocityLimit`` (daqp);
 - ``RowQP, mink objects``: RowQP summing the same mink tasks' objectives itself (``fast=False``);
 - ``RowQP`` (the default row) and ``RowQP + posture`` (a posture reference given);
-- ``qp_step (world-frame)``: the planner's former row (``kinematics``, ``pose_error``,
-  ``point_jacobian``, ``qp_step``), for reference;
 - ``floor``: the kinematics alone (MuJoCo FK and the Jacobian, ``Robot.kinematics``).
 
 The rows are timed in chunks of :data:`CHUNK` over :data:`REPEATS` passes; a method's figure is
@@ -37,8 +35,6 @@ import mink
 import numpy as np
 from numpy.typing import NDArray
 
-from ...geometry.se3 import point_jacobian, pose_error
-from ...ik.qp import qp_step
 from ...ik.row_qp import RowQP
 from ...ik.weights import QpWeights
 from ...robot import bundled as robots
@@ -134,11 +130,6 @@ def _arm(name: str, robot: Robot, count: int, repeats: int) -> list[Timing]:
 
     fast, slow = RowQP(robot, weights), RowQP(robot, weights, fast=False)
 
-    def old_row(r: Row) -> NDArray | None:
-        T, J_s = robot.kinematics(r.q)
-        e = pose_error(T, r.T_target)
-        return qp_step(point_jacobian(T, J_s), e, r.lo, r.hi, weights)
-
     methods: list[tuple[str, Callable[[Row], object], bool]] = [
         ("mink solve_ik", mink_row, False),
         ("RowQP, mink objects", lambda r: slow.solve(r.q, r.T_target, r.lo, r.hi), True),
@@ -148,7 +139,6 @@ def _arm(name: str, robot: Robot, count: int, repeats: int) -> list[Timing]:
             lambda r: fast.solve(r.q, r.T_target, r.lo, r.hi, posture),
             False,
         ),
-        ("qp_step (world-frame)", old_row, False),
         ("floor: FK + Jacobian", lambda r: robot.kinematics(r.q), False),
     ]
     # DAQP's default feasibility tolerance (1e-6) lets mink's box rows be violated by that much.

@@ -18,7 +18,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...geometry.screw import ScrewMotion
-from ...robot.kinematic import Kinematic
+from ...ik.pose_loop import Tolerance
+from ...robot.robot import Robot
 from .branch_exit import BranchExit, screw_branch_exit
 from .reach import ForcedDeviation, screw_reach
 
@@ -40,7 +41,7 @@ class Diagnosis(NamedTuple):
 
 
 def diagnose(
-    robot: Kinematic,
+    robot: Robot,
     motion: ScrewMotion,
     rows: NDArray,
     q_start: NDArray,
@@ -64,7 +65,7 @@ def diagnose(
         solver: The QP backend of the sequential reach search.
     """
     forced = screw_reach(robot, motion, rows, rng, *tolerances, solver)
-    exit_ = screw_branch_exit(robot, motion, q_start, lower, upper)
+    exit_ = screw_branch_exit(robot, motion, q_start, lower, upper, Tolerance(*tolerances))
     return Diagnosis(forced, exit_)
 
 

@@ -15,9 +15,11 @@ of full column rank ``n`` the solution is unique (the implicit function theorem)
 continuation of ``q_start`` along the screw, without limits, *is* the only path that follows the
 screw; if it leaves the limits at ``tau*``, every path inside the limits leaves the screw there.
 
-:func:`screw_branch_exit` computes that continuation: Newton's method (least squares on the
-world-frame pose error) at each step of tau, started from the previous configuration moved along
-the last step's joint rate (a secant predictor). Steps are sized from the last one's joint change
+:func:`screw_branch_exit` computes that continuation: Gauss-Newton on the pose error (the pose
+loop, :func:`~sclerp_qp.ik.pose_loop.drive`, on an undamped row QP without limits, to the final
+margin of the plan's tolerances) at each step of tau, started from the previous configuration
+moved along the last step's joint rate (a secant predictor). Steps are sized from the last one's
+joint change
 so that no joint moves more than :data:`MAX_JOINT_STEP` between them, and halved when Newton does
 not converge. It claims an exit only when every configuration up to it was well conditioned (the
 Jacobian's smallest singular value at least :data:`CONDITIONING` times its largest): near a
@@ -35,8 +37,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...geometry.screw import ScrewMotion
-from ...geometry.se3 import point_jacobian, pose_error
-from ...robot.kinematic import Kinematic
+from ...geometry.se3 import point_jacobian
+from ...ik.pose_loop import RowBox, Tolerance, drive
+from ...ik.row_qp import RowQP
+from ...ik.weights import QpWeights
+from ...robot.robot import Robot
 
 MAX_JOINT_STEP = 0.1
 """The largest joint change between two steps of the continuation (rad or m)."""
@@ -44,10 +49,8 @@ MAX_JOINT_STEP = 0.1
 CONDITIONING = 1e-3
 """The smallest ratio of the Jacobian's smallest to largest singular value along the way."""
 
-NEWTON_TOLERANCE = 1e-9
-"""A step has converged when its position (m) and orientation (rad) errors are below this."""
-
 _NEWTON_ITERATIONS = 6
+_NEWTON_MOVE = 1.0  # the most a joint moves in one Newton step (rad or m)
 _SMALLEST_DTAU = 1e-6
 _BISECTIONS = 8
 
@@ -77,7 +80,12 @@ class BranchExit(NamedTuple):
 
 
 def screw_branch_exit(
-    robot: Kinematic, motion: ScrewMotion, q_start: NDArray, lower: NDArray, upper: NDArray
+    robot: Robot,
+    motion: ScrewMotion,
+    q_start: NDArray,
+    lower: NDArray,
+    upper: NDArray,
+    tolerance: Tolerance,
 ) -> BranchExit | None:
     """The first tau where the continuation of ``q_start`` along the screw leaves the limits.
 
@@ -87,6 +95,7 @@ def screw_branch_exit(
         q_start: The start configuration (n,), inside the limits.
         lower: The lower joint limits (n,).
         upper: The upper joint limits (n,).
+        tolerance: The plan's tolerance; each Newton correction converges to its final margin.
 
     Returns:
         The exit, or None when nothing is shown: the arm is redundant for the motion, the
@@ -94,13 +103,16 @@ def screw_branch_exit(
         (or cannot be followed) before it leaves the limits.
     """
     q = np.asarray(q_start, dtype=float)
-    start = _newton(robot, q, motion.at(0.0))
-    if q.size > 6 or start is None or not _well_conditioned(start[1]):
+    if q.size > 6:
+        return None
+    newton = _Newton(robot, tolerance.final)
+    start = newton(q, motion.at(0.0))
+    if start is None or not _well_conditioned(start[1]):
         return None
     tau, dtau, rate = 0.0, 1.0 / 64.0, np.zeros_like(q)
     while tau < 1.0:
         t = min(1.0, tau + dtau)
-        step = _newton(robot, q + rate * (t - tau), motion.at(t))
+        step = newton(q + rate * (t - tau), motion.at(t))
         change = np.inf if step is None else float(np.max(np.abs(step[0] - q)))
         if change > MAX_JOINT_STEP:
             dtau *= 0.5
@@ -111,7 +123,7 @@ def screw_branch_exit(
         if not _well_conditioned(J):
             return None
         if np.any((q_next < lower) | (q_next > upper)):
-            return _exit(robot, motion, q, tau, t, lower, upper)
+            return _exit(robot, newton, motion, q, tau, t, lower, upper)
         rate = (q_next - q) / (t - tau)
         dtau = (t - tau) * min(2.0, 0.8 * MAX_JOINT_STEP / max(change, 1e-12))
         q, tau = q_next, t
@@ -119,19 +131,23 @@ def screw_branch_exit(
 
 
 def _exit(
-    robot: Kinematic,
+    robot: Robot,
+    newton: _Newton,
     motion: ScrewMotion,
     q_inside: NDArray,
     tau_inside: float,
     tau_outside: float,
     lower: NDArray,
     upper: NDArray,
-) -> BranchExit:
+) -> BranchExit | None:
     """Bisect the step that left the limits; the joint that leaves first and its side."""
-    q_out = _newton(robot, q_inside, motion.at(tau_outside))[0]
+    step = newton(q_inside, motion.at(tau_outside))
+    if step is None:
+        return None
+    q_out = step[0]
     for _ in range(_BISECTIONS):
         mid = 0.5 * (tau_inside + tau_outside)
-        step = _newton(robot, q_inside, motion.at(mid))
+        step = newton(q_inside, motion.at(mid))
         if step is None:
             break
         q_mid = step[0]
@@ -145,18 +161,29 @@ def _exit(
     return BranchExit(tau_outside, joint, robot.names[joint], side)
 
 
-def _newton(robot: Kinematic, q: NDArray, T_target: NDArray) -> tuple[NDArray, NDArray] | None:
-    """Least-squares Newton on the pose error from ``q``: the converged configuration and its
-    point Jacobian, or None if it does not converge."""
-    q = q.copy()
-    for _ in range(_NEWTON_ITERATIONS):
-        T, J_s = robot.kinematics(q)
-        e = pose_error(T, T_target)
-        J = point_jacobian(T, J_s)
-        if max(np.linalg.norm(e[:3]), np.linalg.norm(e[3:])) < NEWTON_TOLERANCE:
-            return q, J
-        q += np.linalg.lstsq(J, e, rcond=None)[0]
-    return None
+class _Newton:
+    """Gauss-Newton on the pose error without limits: the pose loop
+    (:func:`~sclerp_qp.ik.pose_loop.drive`) on an undamped row QP, each step within
+    :data:`_NEWTON_MOVE` of the iterate."""
+
+    def __init__(self, robot: Robot, tolerance: Tolerance) -> None:
+        self.robot, self.tolerance = robot, tolerance
+        self.row = RowQP(robot, QpWeights(position=1.0, orientation=1.0, damping=0.0, posture=0.0))
+
+    def __call__(self, q: NDArray, T_target: NDArray) -> tuple[NDArray, NDArray] | None:
+        """The converged configuration and its point Jacobian, or None if it does not converge."""
+        got = drive(
+            self.row,
+            self.robot.kinematics,
+            q,
+            T_target,
+            self.tolerance,
+            lambda x: RowBox(x - _NEWTON_MOVE, x + _NEWTON_MOVE),
+            _NEWTON_ITERATIONS,
+        )
+        if not got.reached:
+            return None
+        return got.q, point_jacobian(*self.robot.kinematics(got.q))
 
 
 def _well_conditioned(J: NDArray) -> bool:

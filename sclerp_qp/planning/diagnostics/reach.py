@@ -45,6 +45,7 @@ from ...geometry.se3 import ORIENTATION_WEIGHT
 from ...geometry.so3 import rotation_angle
 from ...ik.batch_ik import batch_ik
 from ...ik.multistart import IkSolution, solve_from
+from ...ik.pose_loop import Tolerance
 from ...robot.kinematic import Kinematic
 from ...robot.poe import PoeChain, poe_chain
 
@@ -241,8 +242,7 @@ def _batched(
         best.append(_exact(robot, near[k][0], T_tau))  # ranked by the PoE, judged by MuJoCo
         reached[k] = best[k].reaches(*tol)
     attempts: list[list[IkSolution]] = [[b] for b in best]  # of the poses not reached
-    # pose_ik stops at a tenth of the tolerances (so that a reached pose is reached with margin)
-    stop = (0.1 * tol[0], 0.1 * tol[1])
+    stop = Tolerance(*tol).final  # a reached pose is reached with margin
 
     def solve(jobs: list[tuple[int, NDArray]], **ik: object) -> set[int]:
         """Run the IK on (tau index, start) jobs, one solution per tau enough; keep each tau's

@@ -61,6 +61,7 @@ from numpy.typing import NDArray
 from ...geometry.se3 import ORIENTATION_WEIGHT, combined_tolerance
 from ...geometry.so3 import pairwise_rotation_angles
 from ...ik.batch_ik import batch_ik
+from ...ik.pose_loop import Tolerance
 from ...robot.poe import PoeChain, poe_chain
 from ..joint_line import joint_line
 from .problem import OptimizerOptions, PathProblem
@@ -138,8 +139,7 @@ def branch_path(
             chain,
             targets[index],
             starts,
-            0.1 * tol[0],
-            0.1 * tol[1],
+            *Tolerance(*tol).final,
             max_iterations=budget[0],
             patience=budget[1],
             recheck=False,

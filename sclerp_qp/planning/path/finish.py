@@ -11,8 +11,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from ...geometry.se3 import point_jacobian, pose_error
-from ...ik.qp import QpWeights, qp_step
+from ...ik.pose_loop import NEVER, converge, drive
+from ...ik.weights import QpWeights
 from ..evaluate import combined_deviations, screw_deviation
 from ..joint_line import joint_line
 from .problem import OptimizedPath, PathProblem, RowConstraints
@@ -53,47 +53,51 @@ def with_screw_deviation(problem: PathProblem, path: OptimizedPath) -> Optimized
     return path._replace(deviation_position=dev_p, deviation_orientation=dev_r)
 
 
-_POLISH = QpWeights(position=1.0, orientation=0.5, damping=1e-8, posture=0.0)
+POLISH = QpWeights(position=1.0, orientation=0.5, damping=1e-8, posture=0.0)
+"""The row QP's weights of the goal's polish (light damping: the last row is near the goal)."""
 
 
 def polish_goal(
-    problem: PathProblem, rows: NDArray, max_rows: int = 20, row_iterations: int = 10
+    problem: PathProblem, rows: NDArray, max_rows: int = 20, max_solves: int = 10
 ) -> NDArray:
-    """Drive the last row onto ``T_goal`` (a third of the tolerances) within its step box.
+    """Drive the last row onto ``T_goal`` (the final tolerance) within its step box.
 
-    Up to ``row_iterations`` QP iterations move the last row inside the limits and within the
-    step of the row before it; if that does not reach, rows that converge on the goal are
-    appended, each of up to ``row_iterations`` iterations (the last allowed one of 10).
+    The pose loop (:func:`~sclerp_qp.ik.pose_loop.drive`, on the problem's row QP) moves the
+    last row inside the limits and within the step of the row before it; if that does not reach,
+    up to ``max_rows`` rows that converge on the goal are appended
+    (:func:`~sclerp_qp.ik.pose_loop.converge`).
     """
-    tol = (0.3 * problem.position_tolerance, 0.3 * problem.orientation_tolerance)
     rows = rows.copy()
-    out = [rows]
-    anchor = rows[-2] if len(rows) > 1 else rows[-1]
-    q = rows[-1].copy()
-    for extra in range(max_rows + 1):
-        lo = np.maximum(problem.lower, anchor - problem.step)
-        hi = np.minimum(problem.upper, anchor + problem.step)
-        if extra == 0 and len(rows) == 1:
-            lo, hi = q, q
-        for _ in range(row_iterations if extra < max_rows else 10):
-            T, J_s = problem.robot.kinematics(q)
-            e = pose_error(T, problem.T_goal)
-            if np.linalg.norm(e[:3]) <= tol[0] and np.linalg.norm(e[3:]) <= tol[1]:
-                break
-            dq = qp_step(point_jacobian(T, J_s), e, lo - q, hi - q, _POLISH, solver="daqp")
-            if dq is None or np.abs(dq).max() < 1e-14:
-                break
-            q = np.clip(q + dq, lo, hi)
-        if extra == 0:
-            rows[-1] = q
-        else:
-            out.append(q[None].copy())
-        T = problem.robot.kinematics(q)[0]
-        e = pose_error(T, problem.T_goal)
-        if np.linalg.norm(e[:3]) <= tol[0] and np.linalg.norm(e[3:]) <= tol[1]:
-            break
-        anchor = q.copy()
-    return np.vstack(out)
+    tol, kinematics = problem.tolerance.final, problem.robot.kinematics
+    if len(rows) > 1:  # rows[0] is q_start: it stays
+        got = drive(
+            problem.row,
+            kinematics,
+            rows[-1],
+            problem.T_goal,
+            tol,
+            problem.box(rows[-2]),
+            max_solves,
+            stall=NEVER,
+            weights=POLISH,
+            origin=rows[-2],
+        )
+        rows[-1] = got.q
+        if got.reached:
+            return rows
+    more, _, _ = converge(
+        problem.row,
+        kinematics,
+        rows[-1],
+        problem.T_goal,
+        tol,
+        problem.box,
+        max_rows,
+        max_solves,
+        weights=POLISH,
+        stall=NEVER,
+    )
+    return np.vstack([rows, *more]) if more else rows
 
 
 def densify(rows: NDArray, step: NDArray) -> NDArray:

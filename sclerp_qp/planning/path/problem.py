@@ -20,8 +20,11 @@ from ..._checks import check_bool, check_int, check_positive, check_real
 from ...errors import InvalidInputError
 from ...geometry.screw import ScrewMotion
 from ...geometry.se3 import ORIENTATION_WEIGHT, pose_error
+from ...ik.pose_loop import RowBox, RowSolver, Tolerance
+from ...ik.row_qp import RowQP
 from ...robot.kinematic import Kinematic
 from ...robot.poe import batch_kinematics
+from ...robot.robot import Robot
 
 RowConstraints = Callable[[NDArray], "tuple[NDArray, NDArray] | None"]
 """``row_constraints(q) -> (G, h) | None``: rows ``G dq <= h`` on the displacement from ``q``."""
@@ -41,6 +44,8 @@ class PathProblem(NamedTuple):
         lower: Joint lower limits every row keeps (n,), e.g. a hair inside the robot's.
         upper: Joint upper limits (n,).
         step: The most joint i may move between two rows (n,), > 0.
+        row: The row QP of the rows the optimiser adds or moves on its own (the goal's polish,
+            the posture starts): the plan's, with the user's tasks and limits and its budget.
         position_tolerance: The last row reaches the goal within this (m).
         orientation_tolerance: And within this (rad).
         row_constraints: Extra rows ``G dq <= h`` on each row's displacement from the row before,
@@ -55,6 +60,7 @@ class PathProblem(NamedTuple):
     lower: NDArray
     upper: NDArray
     step: NDArray
+    row: RowSolver
     position_tolerance: float = 1e-4
     orientation_tolerance: float = 1e-3
     row_constraints: RowConstraints | None = None
@@ -63,6 +69,15 @@ class PathProblem(NamedTuple):
     def poses(self, rows: NDArray) -> NDArray:
         """``T_world_ee`` of every row (N, 4, 4), by batched forward kinematics."""
         return batch_kinematics(self.robot, rows)[0]
+
+    @property
+    def tolerance(self) -> Tolerance:
+        """The goal's position and orientation tolerances."""
+        return Tolerance(self.position_tolerance, self.orientation_tolerance)
+
+    def box(self, q: NDArray) -> RowBox:
+        """The box of the row after ``q``: the limits intersected with the step around ``q``."""
+        return RowBox.around(q, self.lower, self.upper, self.step)
 
     def reaches(self, q: NDArray) -> bool:
         """True if ``T_world_ee(q)`` is within both tolerances of ``T_goal``."""
@@ -74,7 +89,7 @@ class PathProblem(NamedTuple):
 
 
 def path_problem(
-    robot: Kinematic,
+    robot: Robot,
     q_start: ArrayLike,
     T_goal: ArrayLike,
     max_step: float = 0.1,
@@ -84,7 +99,8 @@ def path_problem(
 ) -> PathProblem:
     """The problem of the planner's bounds: limits ``1e-9 * range`` inside, ``step`` by speed.
 
-    Joint i moves at most ``max_step * v_i / max(v)`` a row, ``v = robot.velocity_limits``.
+    Joint i moves at most ``max_step * v_i / max(v)`` a row, ``v = robot.velocity_limits``; the
+    row QP is the robot's own (:class:`~sclerp_qp.ik.row_qp.RowQP`, no user tasks or limits).
 
     Raises:
         InvalidInputError: If ``max_step`` or a tolerance is not a positive number.
@@ -108,6 +124,7 @@ def path_problem(
         robot.lower + margin,
         robot.upper - margin,
         max_step * v / v.max(),
+        RowQP(robot),
         position_tolerance,
         orientation_tolerance,
         row_constraints,

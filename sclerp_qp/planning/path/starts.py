@@ -14,9 +14,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import InvalidInputError
-from ...geometry.se3 import point_jacobian, pose_error
-from ...ik.qp import QpWeights, qp_step
+from ...ik.weights import QpWeights
 from ..joint_line import joint_line
+from ..soft_screw import soft_screw_rows
 from .finish import polish_goal
 from .problem import PathProblem, TrackRows
 from .tau import nearest_tau
@@ -85,13 +85,12 @@ _POSTURE_WEIGHTS = (0.01, 1.0)
 
 
 def _posture_path(problem: PathProblem, q_start: NDArray, q_goal: NDArray, weight: float):
-    """Rows that follow the screw as a soft task beside a posture on the joint line to ``q_goal``.
+    """Rows that follow the screw as a soft task beside a posture on the joint line to ``q_goal``
+    (:func:`~sclerp_qp.planning.soft_screw.soft_screw_rows`, as the ``blend`` repair).
 
-    Row i targets ``T(i/k)`` and the posture ``q_start + (i/k)(q_goal - q_start)`` with cost
-    ``weight`` (both arrive together, so the rows cannot stall); rows that converge on
-    ``T_goal`` end it (or, if they do not get there, a joint line to ``q_goal``). Light weights
-    stay near the screw, heavy ones near the joint line. The rows converging on the goal get 3
-    QP iterations each (10 cost twice the time and gave the same starts, measured).
+    Rows that converge on ``T_goal`` end it (or, if they do not get there, a joint line to
+    ``q_goal``). The rows converging on the goal get 3 QP solves each (10 cost twice the time
+    and gave the same starts, measured).
     """
     step, motion = problem.step, problem.motion
     k = max(
@@ -100,20 +99,10 @@ def _posture_path(problem: PathProblem, q_start: NDArray, q_goal: NDArray, weigh
         1,
     )
     weights = QpWeights(position=1.0, orientation=0.5, damping=1e-6, posture=weight)
-    q, rows = q_start.copy(), [q_start.copy()]
-    targets = motion.at(np.arange(1, k + 1) / k)  # T(i/k), all at once
-    for i in range(1, k + 1):
-        tau = i / k
-        lo = np.maximum(problem.lower, q - step) - q
-        hi = np.minimum(problem.upper, q + step) - q
-        T, J_s = problem.robot.kinematics(q)
-        e = pose_error(T, targets[i - 1])
-        ref = np.clip(q_start + tau * (q_goal - q_start) - q, lo, hi)
-        dq = qp_step(point_jacobian(T, J_s), e, lo, hi, weights, ref, solver="daqp")
-        if dq is not None:
-            q = q + dq
-        rows.append(q.copy())
-    path = polish_goal(problem, np.array(rows), max_rows=30, row_iterations=3)
+    rows, _ = soft_screw_rows(
+        problem.row, problem.robot.kinematics, motion, q_start, q_goal, problem.box, weights, k
+    )
+    path = polish_goal(problem, np.array(rows), max_rows=30, max_solves=3)
     if problem.reaches(path[-1]):
         return path
     return np.vstack([path, np.array(joint_line(path[-1], q_goal, step))[1:]])

@@ -9,8 +9,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...geometry.screw import ScrewMotion
-from ...geometry.se3 import pose_error
 from ..result import Repair
+from ..soft_screw import soft_screw_rows
 from ..tracker import Track, converge, screw_rows
 from .base import Candidate, RepairProblem
 
@@ -18,16 +18,18 @@ WEIGHTS = (0.001, 0.01, 0.1, 1.0, 10.0)
 """Posture weights tried, light to stiff (stiffer stays closer to the joint line)."""
 
 SETTLE = 50
-"""Rows at ``T_goal`` and ``q_goal`` after the way, before the final convergence."""
+"""Rows at ``T_goal`` and ``q_goal`` after the way (until within the tolerances), before the
+final convergence."""
 
 
 class BlendRepair:
     """Row k targets ``T(tau_k)`` and the posture ``q0 + tau_k (q_goal - q0)`` with a weight.
 
-    Both references reach their goals together, so the rows cannot stall. Up to :data:`SETTLE`
-    rows at ``T_goal`` and ``q_goal`` follow, then a final phase without posture converges on
-    ``T_goal``. Weights go from light to stiff, for the two nearest goal configurations, until one
-    reaches the goal.
+    Both references reach their goals together, so the rows cannot stall
+    (:func:`~sclerp_qp.planning.soft_screw.soft_screw_rows`). Up to :data:`SETTLE` rows at
+    ``T_goal`` and ``q_goal`` follow, then a final phase without posture converges on ``T_goal``.
+    Weights go from light to stiff, for the two nearest goal configurations, until one reaches
+    the goal.
     """
 
     kind: ClassVar[Repair] = Repair.BLEND
@@ -46,24 +48,18 @@ class BlendRepair:
 
     def _blend(self, problem: RepairProblem, q_goal: NDArray, weight: float) -> Track:
         ctx, q0 = problem.ctx, problem.q_start
-        motion = ScrewMotion.between(problem.T_start, problem.T_goal)
         joint_rows = np.abs(q_goal - q0) / ctx.bounds.step
         k = max(screw_rows(problem.T_start, problem.T_goal), int(np.ceil(joint_rows.max())))
-        weights = replace(ctx.opts.weights, posture=weight)
-        q, rows, iterations = q0.copy(), [q0.copy()], 0
-        for i in range(1, k + SETTLE + 1):
-            tau = min(1.0, i / k)
-            box = ctx.bounds.box(q)
-            target = motion.at(tau)
-            e = pose_error(ctx.robot.kinematics(q)[0], target)
-            if tau >= 1.0 and np.linalg.norm(e[:3]) < 1e-3 and np.linalg.norm(e[3:]) < 1e-2:
-                break
-            posture = q0 + tau * (q_goal - q0) - q
-            if i <= k:  # on the way a row's pull is at most its box; settling, a spring on the lag
-                posture = np.clip(posture, box.lo - q, box.hi - q)
-            dq = ctx.row.solve(q, target, box.lo - q, box.hi - q, posture, weights)
-            iterations += 1
-            if dq is not None:
-                q = np.clip(q + dq, box.lo, box.hi)
-            rows.append(q.copy())
-        return converge(ctx, rows, problem.T_goal, iterations, max_rows=20)
+        rows, solves = soft_screw_rows(
+            ctx.row,
+            ctx.robot.kinematics,
+            ScrewMotion.between(problem.T_start, problem.T_goal),
+            q0,
+            q_goal,
+            ctx.bounds.box,
+            replace(ctx.opts.weights, posture=weight),
+            k,
+            SETTLE,
+            ctx.tolerance,
+        )
+        return converge(ctx, rows, problem.T_goal, solves, max_rows=20)

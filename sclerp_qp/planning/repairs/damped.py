@@ -9,8 +9,9 @@ import numpy as np
 
 from ...geometry.screw import ScrewMotion
 from ...geometry.se3 import pose_error
+from ...ik.pose_loop import drive
 from ..result import Repair
-from ..tracker import Track, converge, reach, screw_rows
+from ..tracker import ROW_SOLVES, Track, converge, screw_rows
 from .base import Candidate, RepairProblem
 
 DAMPING = 1e-4
@@ -35,15 +36,23 @@ class DampedRepair:
 
     def run(self, problem: RepairProblem) -> Candidate:
         ctx = problem.ctx
-        opts = ctx.opts
-        tol = (opts.position_tolerance, opts.orientation_tolerance)
-        weights = replace(opts.weights, damping=DAMPING)
+        weights = replace(ctx.opts.weights, damping=DAMPING)
         motion = ScrewMotion.between(problem.T_start, problem.T_goal)
         k = screw_rows(problem.T_start, problem.T_goal)
         q, rows, iterations = problem.q_start.copy(), [problem.q_start.copy()], 0
         for i in range(1, k + 1):
             target = motion.at(i / k)
-            row = reach(ctx, q, target, ctx.bounds.box(q), tol, None, weights)
+            box = ctx.bounds.box(q)
+            row = drive(
+                ctx.row,
+                ctx.robot.kinematics,
+                q,
+                target,
+                ctx.tolerance,
+                box,
+                ROW_SOLVES,
+                weights=weights,
+            )
             iterations += row.solves
             q = row.q
             rows.append(q.copy())

@@ -43,6 +43,7 @@ class PathRepair:
             bounds.lower,
             bounds.upper,
             bounds.step,
+            ctx.row,
             opts.position_tolerance,
             opts.orientation_tolerance,
             ctx.row.inequalities if ctx.guarded else None,

@@ -10,6 +10,7 @@ import pytest
 import sclerp_qp as sq
 from sclerp_qp.apps.bench.cases import make_cases
 from sclerp_qp.geometry.screw import ScrewMotion
+from sclerp_qp.ik.pose_loop import Tolerance
 from sclerp_qp.planning.diagnostics import screw_branch_exit
 from sclerp_qp.planning.evaluate import combined_deviations
 
@@ -21,7 +22,9 @@ def ur5e() -> sq.Robot:
 
 def _exit(robot: sq.Robot, q_start: np.ndarray, T_goal: np.ndarray):
     motion = ScrewMotion.between(robot.fk(q_start), T_goal)
-    return screw_branch_exit(robot, motion, q_start, robot.lower, robot.upper)
+    return screw_branch_exit(
+        robot, motion, q_start, robot.lower, robot.upper, Tolerance(1e-4, 1e-3)
+    )
 
 
 @pytest.mark.parametrize("index", [4, 11])
