@@ -144,26 +144,25 @@ def positive_int(text: str) -> int:
     return value
 
 
-def non_negative_number(text: str) -> float:
-    """An argparse type: a finite number >= 0."""
+def _finite_number(text: str, zero: bool) -> float:
     try:
         value = float(text)
     except ValueError:
         value = math.nan
-    if not (math.isfinite(value) and value >= 0.0):
-        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}")
+    if not (math.isfinite(value) and (value > 0.0 or (zero and value == 0.0))):
+        wanted = "a number >= 0" if zero else "a positive number"
+        raise argparse.ArgumentTypeError(f"must be {wanted}, got {text!r}")
     return value
+
+
+def non_negative_number(text: str) -> float:
+    """An argparse type: a finite number >= 0."""
+    return _finite_number(text, zero=True)
 
 
 def positive_number(text: str) -> float:
     """An argparse type: a finite number > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return value
+    return _finite_number(text, zero=False)
 
 
 def whole_number(minimum: int) -> Callable[[str], int]:

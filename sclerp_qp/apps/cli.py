@@ -94,9 +94,7 @@ def _door(args: argparse.Namespace) -> int:
 
 def _plan(args: argparse.Namespace) -> int:
     from .folder import prepare_out_dir
-    from .output import format_table
     from .pipeline import TimingOptions, describe_goals, plan_methods, write_outputs
-    from .timed import timeline
 
     timing = TimingOptions(**timing_options(args), through=True)
     planner = planner_options(args)
@@ -140,32 +138,16 @@ def _plan(args: argparse.Namespace) -> int:
             "clearance": args.clearance if obstacles else None,
         },
     )
-    print(format_table(written.summaries))
-    _timing_notes(written.summaries)
-    if written.render_note:
-        _note(written.render_note)
-    print(f"wrote {len(written.files)} files to {out}")
-    if args.view:
-        from .render import RenderUnavailable, robot_qpos, view
-
-        try:
-            from .render import GIF_FRAME_SECONDS
-
-            t, q, *_ = timeline(next(iter(written.timed.values())), GIF_FRAME_SECONDS)
-            view(robot.model, robot_qpos(robot, [q]), seconds=float(t[-1]))
-        except RenderUnavailable as exc:
-            _note(f"--view: {exc}")
+    _show(written, robot, args.view)
     return _exit_status(results, moves)
 
 
 def _path(args: argparse.Namespace) -> int:
     from ..planning.cartesian.planner import plan_path
     from .folder import prepare_out_dir
-    from .output import format_table
     from .path_outputs import MOVE, as_move, waypoint_summary
     from .pipeline import TimingOptions, describe_goals, write_outputs
     from .pose_file import read_poses
-    from .timed import timeline
 
     timing = TimingOptions(**timing_options(args))
     planner = planner_options(args)
@@ -213,19 +195,7 @@ def _path(args: argparse.Namespace) -> int:
             "waypoints": waypoint_summary(result),
         },
     )
-    print(format_table(written.summaries))
-    _timing_notes(written.summaries)
-    if written.render_note:
-        _note(written.render_note)
-    print(f"wrote {len(written.files)} files to {out}")
-    if args.view:
-        from .render import GIF_FRAME_SECONDS, RenderUnavailable, robot_qpos, view
-
-        try:
-            t, q, *_ = timeline(written.timed["qp"], GIF_FRAME_SECONDS)
-            view(robot.model, robot_qpos(robot, [q]), seconds=float(t[-1]))
-        except RenderUnavailable as exc:
-            _note(f"--view: {exc}")
+    _show(written, robot, args.view)
     if not result.success:
         _note(f"qp/{MOVE} failed ({result.status}): {result.message}")
         return 1
@@ -262,6 +232,28 @@ def _plan_render(robot, q_start, goals, obstacles, moves):
         return files
 
     return RenderStep("rendering", draw)
+
+
+def _show(written, robot, view: bool) -> None:
+    """Print what a run wrote (the table, notes, the folder) and, with ``view``, play the first
+    method's timed motion in MuJoCo's viewer."""
+    from .output import format_table
+
+    print(format_table(written.summaries))
+    _timing_notes(written.summaries)
+    if written.render_note:
+        _note(written.render_note)
+    print(f"wrote {len(written.files)} files to {written.out_dir}")
+    if view:
+        from .render import GIF_FRAME_SECONDS, RenderUnavailable, robot_qpos
+        from .render import view as play
+        from .timed import timeline
+
+        try:
+            t, q, *_ = timeline(next(iter(written.timed.values())), GIF_FRAME_SECONDS)
+            play(robot.model, robot_qpos(robot, [q]), seconds=float(t[-1]))
+        except RenderUnavailable as exc:
+            _note(f"--view: {exc}")
 
 
 def _describe_obstacle(obstacle) -> dict[str, object] | str:
