@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+import time
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -116,6 +118,8 @@ class PlanContext:
         guarded: True when rows carry extra constraints (obstacles, user limits), so that a
             joint-space move, which ignores them, is not an option.
         progress: The caller's progress callback (``plan(..., progress=...)``), or None.
+        deadline: When ``PlanOptions.time_budget`` ends (``time.perf_counter()`` seconds), or
+            inf.
     """
 
     robot: Kinematic
@@ -124,6 +128,7 @@ class PlanContext:
     row: RowSolver
     guarded: bool
     progress: ProgressCallback | None = None
+    deadline: float = math.inf
 
     @classmethod
     def of(
@@ -139,8 +144,17 @@ class PlanContext:
         limits = [*opts.limits, *([CollisionLimit(robot, avoid)] if avoid else [])]
         row = RowQP(robot, opts.weights, opts.solver, opts.tasks, limits)
         budgeted = BudgetedRow(row, PLAN_BUDGET * opts.max_iterations)
+        budget = opts.time_budget
+        deadline = math.inf if budget is None else time.perf_counter() + budget
         bounds = Bounds.of(robot, opts.max_step)
-        return cls(robot, opts, bounds, budgeted, guarded=bool(limits), progress=progress)
+        return cls(
+            robot, opts, bounds, budgeted, bool(limits), progress=progress, deadline=deadline
+        )
+
+    @property
+    def out_of_time(self) -> bool:
+        """True once the plan's time budget has ended."""
+        return time.perf_counter() >= self.deadline
 
     @property
     def tolerance(self) -> Tolerance:

@@ -107,6 +107,11 @@ class PlanOptions:
             keeps every robot geom ``clearance`` from each (and non-adjacent links from each
             other), and the result reports the clearance of every method's path.
         clearance: The distance (m) to keep from the obstacles, 0 to :data:`MAX_CLEARANCE`.
+        time_budget: None, or the seconds a ``qp`` plan (each goal of
+            :func:`~sclerp_qp.plan_sequence`) may take before its path repair stops: the repair
+            then returns the best path found so far (never worse than the row repairs', which are
+            kept where they are closer to the screw), the diagnosis of the deviation is skipped,
+            and the message says so.
     """
 
     position_tolerance: float = 1e-4
@@ -126,6 +131,7 @@ class PlanOptions:
     limits: Sequence[mink.Limit] = ()
     obstacles: tuple = ()
     clearance: float = 0.01
+    time_budget: float | None = None
 
     def validated(self) -> PlanOptions:
         """Return self after checking every field; raise naming the first bad one."""
@@ -162,6 +168,8 @@ class PlanOptions:
                 f"clearance must be in [0, {MAX_CLEARANCE:g}] (m), got {shown(self.clearance)}"
             )
         check_obstacles(self.obstacles)
+        if self.time_budget is not None:
+            check_positive(self.time_budget, "time_budget")
         names = [r.value for r in Repair if r is not Repair.NONE]
         if isinstance(self.repairs, str) or not isinstance(self.repairs, (tuple, list)):
             raise InvalidInputError(

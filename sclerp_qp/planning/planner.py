@@ -248,7 +248,9 @@ def _repair(
         return Draft(first.rows, iterations, note=note, exhausted=first.exhausted)
     best_note = _joined(note, best.note) if best.note else ""
     found = Diagnosis(None, None)
-    if not chosen.on_screw:
+    if not chosen.on_screw and ctx.out_of_time:
+        best_note = _joined(best_note or note, "the deviation was not diagnosed (time budget)")
+    elif not chosen.on_screw:
         found = diagnose(
             ctx.robot,
             ScrewMotion.between(T_start, T_goal),

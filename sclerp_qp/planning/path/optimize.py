@@ -12,6 +12,7 @@ but nearer in position.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Sequence
 
 import numpy as np
@@ -31,6 +32,7 @@ def optimize_path(
     initial: Sequence[NDArray],
     options: OptimizerOptions | None = None,
     separate_deviations: bool = True,
+    deadline: float = math.inf,
 ) -> OptimizedPath | None:
     """Optimise the initial paths toward the screw; the best verified result, or None.
 
@@ -49,6 +51,10 @@ def optimize_path(
     With ``separate_deviations=False`` the result's ``deviation_position`` and
     ``deviation_orientation`` (the separate position and orientation deviations, one more FK
     pass and nearest-point search) are left NaN; its combined ``deviation`` is always set.
+
+    With a ``deadline`` (``time.perf_counter()`` seconds) no candidate is screened or refined
+    and no SQP iteration starts after it (at least one candidate is refined and finished, from
+    where its iterations stopped); the result then says ``out_of_time``.
 
     The goal is a penalty rather than a hard linearised equality because the equality, with the
     trust region and the limits, can make a QP infeasible; the penalty keeps every QP feasible
@@ -83,17 +89,24 @@ def optimize_path(
         coarse.append((worst, i, K, rows_c, tau))
     coarse.sort(key=lambda c: c[0])  # the largest error before any QP: FK only
     screened = []
+    late = False
     for _, i, K, rows_c, tau in coarse[: opts.prescreen]:
+        if screened and time.perf_counter() >= deadline:
+            late = True
+            break
         sqp = Sqp(problem, q0, rows_c, opts, step_scale=K / len(rows_c), tau=tau)
-        sqp.run(opts.screen_iterations)
+        sqp.run(opts.screen_iterations, deadline)
         solves += sqp.solves
         screened.append((sqp.worst, i, K, sqp))
     screened.sort(key=lambda s: s[0])
     best: OptimizedPath | None = None
     for _, i, K, coarse in screened[: opts.keep]:
+        if best is not None and time.perf_counter() >= deadline:
+            late = True
+            break
         fine = Sqp(problem, q0, upsample(coarse.best_rows, K), opts)
         fine.warm_start(coarse)
-        fine.run(opts.iterations)
+        fine.run(opts.iterations, deadline)
         solves += fine.solves
         result = finish(problem, q0, fine.best_rows, i, paths[i][-1])
         if result is None:
@@ -104,7 +117,8 @@ def optimize_path(
         return None
     if separate_deviations:
         best = with_screw_deviation(problem, best)
-    return best._replace(qp_solves=solves)
+    late = late or time.perf_counter() >= deadline
+    return best._replace(qp_solves=solves, out_of_time=late)
 
 
 POSITION_PASS_WEIGHT = 0.02
@@ -122,6 +136,7 @@ def tighten_position(
     initial: Sequence[NDArray],
     options: OptimizerOptions | None = None,
     ceiling: float = math.inf,
+    deadline: float = math.inf,
 ) -> OptimizedPath:
     """``first``, or a path as far from the screw in the combined measure but nearer in position.
 
@@ -148,6 +163,7 @@ def tighten_position(
         initial: The initial paths.
         options: The optimiser's options.
         ceiling: The largest combined deviation a kept path may have (m-eq).
+        deadline: No pass starts after it, and the pass stops at it (:func:`optimize_path`).
 
     Returns:
         The path kept, its ``deviation_position`` and ``deviation_orientation`` set, its
@@ -156,17 +172,20 @@ def tighten_position(
     first = with_screw_deviation(problem, first)
     if first.deviation_position <= 2.0 * problem.position_tolerance:
         return first  # on the screw in position: nothing to gain
+    if time.perf_counter() >= deadline:
+        return first._replace(out_of_time=True)
     low = problem._replace(orientation_weight=POSITION_PASS_WEIGHT)
-    second = optimize_path(low, q_start, [*initial, first.rows], options)
+    second = optimize_path(low, q_start, [*initial, first.rows], options, deadline=deadline)
     if second is None:
         return first
     solves = first.qp_solves + second.qp_solves
+    late = first.out_of_time or second.out_of_time
     c2 = combined_deviation(problem, second.rows, ORIENTATION_WEIGHT)
     p1, p2, c1 = first.deviation_position, second.deviation_position, first.deviation
     allowed = min(c1 + min(p1 - p2, POSITION_PASS_SLACK * c1), ceiling)
     if second.reached and p2 < p1 and c2 <= allowed:
-        return second._replace(deviation=c2, qp_solves=solves)
-    return first._replace(qp_solves=solves)
+        return second._replace(deviation=c2, qp_solves=solves, out_of_time=late)
+    return first._replace(qp_solves=solves, out_of_time=late)
 
 
 def _waypoints(rows: NDArray, step: NDArray, minimum: int) -> int:

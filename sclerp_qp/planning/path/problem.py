@@ -145,6 +145,7 @@ class OptimizedPath(NamedTuple):
         deviation_orientation: The largest angle of a row's orientation from the path (rad).
         candidate: The index of the initial path it was optimised from.
         qp_solves: QP solves spent over all candidates.
+        out_of_time: True if the deadline cut the optimisation short (the best path by then).
     """
 
     rows: NDArray
@@ -154,6 +155,7 @@ class OptimizedPath(NamedTuple):
     deviation_orientation: float
     candidate: int
     qp_solves: int
+    out_of_time: bool = False
 
 
 SOLVERS = ("auto", "piqp", "osqp")

@@ -28,6 +28,8 @@ index layout is built once per K and its sparsity pattern sorted once per candid
 from __future__ import annotations
 
 import functools
+import math
+import time
 
 import numpy as np
 import scipy.sparse as sp
@@ -263,11 +265,14 @@ class Sqp:
             out.append((G, h))
         return out, total
 
-    def run(self, iterations: int) -> None:
-        """Up to ``iterations`` accepted or rejected trust-region steps."""
+    def run(self, iterations: int, deadline: float = math.inf) -> None:
+        """Up to ``iterations`` accepted or rejected trust-region steps, none started after
+        ``deadline`` (``time.perf_counter()`` seconds)."""
         G_rows, violation = self._extra_rows(self.rows_with_start)
         history = [self.worst]
         for _ in range(iterations):
+            if time.perf_counter() >= deadline:
+                return
             scale = max(float(self.terms.c.max()), _MIN_SCALE)
             merit = self._merit(self.terms, self.Q, violation, scale)
             P, lin, A, nv, extra = self._qp(self.terms, scale, G_rows)

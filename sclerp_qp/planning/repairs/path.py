@@ -56,7 +56,7 @@ class PathRepair:
             lambda q, T_from, T_to: track(ctx, q, T_from, T_to).rows,
         )
         starts += [np.array(c.rows) for c in problem.reached]
-        if not ctx.guarded:  # the graph ignores extra rows (obstacles, user limits)
+        if not ctx.guarded and not ctx.out_of_time:  # the graph ignores extra rows
             rng = np.random.default_rng(opts.seed)
             goals = [g.q for g in problem.goals]
             waypoints = opts.path_optimizer.waypoints
@@ -64,14 +64,27 @@ class PathRepair:
             if branch is not None:
                 starts.append(branch)
         # The planner measures the chosen path itself: no separate deviations here.
+        deadline = ctx.deadline
         best = optimize_path(
-            path, problem.q_start, starts, opts.path_optimizer, separate_deviations=False
+            path,
+            problem.q_start,
+            starts,
+            opts.path_optimizer,
+            separate_deviations=False,
+            deadline=deadline,
         )
         if best is None or not best.reached:
             solves = 0 if best is None else best.qp_solves
             return Candidate([problem.q_start.copy()], self.kind, solves, False)
         if opts.path_optimizer.position_pass:
+            ceiling = problem.reached_deviation
             best = tighten_position(
-                path, problem.q_start, best, starts, opts.path_optimizer, problem.reached_deviation
+                path, problem.q_start, best, starts, opts.path_optimizer, ceiling, deadline
             )
-        return Candidate(list(best.rows), self.kind, best.qp_solves, True)
+        note = ""
+        if best.out_of_time:
+            note = (
+                f"the path repair stopped at the time budget ({opts.time_budget:g} s): its path "
+                "is the best it had found by then"
+            )
+        return Candidate(list(best.rows), self.kind, best.qp_solves, True, note)

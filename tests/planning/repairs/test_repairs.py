@@ -137,3 +137,33 @@ def test_bad_optimizer_option_values_name_the_field():
         sq.OptimizerOptions(iterations=2.5)
     with pytest.raises(sq.InvalidInputError, match="trust_region must be a positive number"):
         sq.OptimizerOptions(trust_region=float("inf"))
+
+
+def _combined(robot, res, case):
+    from sclerp_qp.planning.evaluate import combined_screw_deviation
+
+    poses = np.stack([robot.fk(q) for q in res.q])
+    return combined_screw_deviation(poses, robot.fk(case.q_start), case.T_goal)
+
+
+def test_a_time_budget_stops_the_path_repair_says_so_and_keeps_the_row_repairs_best():
+    robot = sq.robots.ur5e()
+    case = make_cases(robot, "ur5e", "global", 2)[1]  # a move the path repair takes
+    rows_only = sq.plan(robot, case.q_start, case.T_goal, repairs=("null_space", "damped", "blend"))
+    hurried = sq.plan(robot, case.q_start, case.T_goal, time_budget=1e-3)
+    assert hurried.success, hurried.message
+    T = robot.fk(hurried.q[-1])
+    assert np.linalg.norm(T[:3, 3] - case.T_goal[:3, 3]) <= 1e-4
+    assert np.all(hurried.q >= robot.lower) and np.all(hurried.q <= robot.upper)
+    assert "time budget" in hurried.message
+    assert hurried.screw_leaves_reach is None  # the diagnosis was skipped, and said so
+    assert _combined(robot, hurried, case) <= _combined(robot, rows_only, case) + 1e-12
+    full = sq.plan(robot, case.q_start, case.T_goal)
+    assert "time budget" not in full.message and full.repair is sq.Repair.PATH
+
+
+@pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), "1"])
+def test_a_time_budget_must_be_a_positive_number(value):
+    robot = sq.robots.ur5e()
+    with pytest.raises(sq.InvalidInputError, match="time_budget"):
+        sq.plan(robot, np.zeros(robot.n), robot.fk(np.full(robot.n, 0.1)), time_budget=value)
