@@ -99,6 +99,7 @@ PLANNER_FLAGS = {
     "repair": "--no-repair",
     "ik_samples": "--ik-samples",
     "seed": "--seed",
+    "max_deviation": "--max-deviation",
 }
 """The PlanOptions fields the command line sets, and their options."""
 
@@ -122,6 +123,17 @@ def planner_options(args: argparse.Namespace) -> dict[str, object]:
             raise
         raise InvalidInputError(f"{flag}: {text}") from None
     return options
+
+
+def checked_margin(margin: float) -> float:
+    """``--safety-margin`` validated as ``PlanOptions.safety_margin``, named by its flag."""
+    from ..planning.options import PlanOptions
+
+    try:
+        PlanOptions(safety_margin=margin).validated()
+    except InvalidInputError as exc:
+        raise InvalidInputError(f"--safety-margin: {exc}") from None
+    return margin
 
 
 def timing_options(args: argparse.Namespace) -> dict[str, float]:
@@ -163,6 +175,19 @@ def non_negative_number(text: str) -> float:
 def positive_number(text: str) -> float:
     """An argparse type: a finite number > 0."""
     return _finite_number(text, zero=False)
+
+
+def deviation_bound(text: str) -> tuple[float, float]:
+    """An argparse type: ``M,RAD``, two positive numbers (metres, radians)."""
+    try:
+        values = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 2 or not all(math.isfinite(v) and v > 0.0 for v in values):
+        raise argparse.ArgumentTypeError(
+            f"must be two positive numbers M,RAD (metres, radians), got {text!r}"
+        )
+    return values  # type: ignore[return-value]
 
 
 def whole_number(minimum: int) -> Callable[[str], int]:

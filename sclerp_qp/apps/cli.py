@@ -22,6 +22,7 @@ from ..errors import InvalidInputError, SclerpQPError
 from ..robot.files import MODEL_FILES, load_robot
 from .arguments import (
     attach_negative_values,
+    checked_margin,
     methods,
     parse_goal,
     parse_obstacle,
@@ -107,6 +108,8 @@ def _plan(args: argparse.Namespace) -> int:
     if args.scene_obstacles:
         obstacles.append("scene")
     options = {"obstacles": tuple(obstacles), "clearance": args.clearance} if obstacles else {}
+    if obstacles and args.safety_margin is not None:
+        options["safety_margin"] = checked_margin(args.safety_margin)
     options.update(planner)
     moves = tuple(f"goal{i}" for i in range(1, len(goals) + 1))
     out = prepare_out_dir(args.out, args.force)

@@ -41,6 +41,10 @@ POSE_COLUMNS = ("x", "y", "z", "qw", "qx", "qy", "qz")
 """The end-effector columns that follow the joint columns in every CSV."""
 
 
+REACHED_STATUSES = (Status.REACHED, Status.JOINT_LIMITS_VIOLATED, Status.DEVIATION_EXCEEDED)
+"""The statuses whose last row reaches the goal (the table's *reached* column)."""
+
+
 @dataclass(frozen=True)
 class MoveSummary:
     """One row of the results table: how one method did on one move.
@@ -99,7 +103,7 @@ class MoveSummary:
             method=method,
             move=move,
             rows=result.rows,
-            reached=result.status in (Status.REACHED, Status.JOINT_LIMITS_VIOLATED),
+            reached=result.status in REACHED_STATUSES,
             status=str(result.status),
             success=bool(result.success),
             final_position_error=float(result.final_position_error),

@@ -7,6 +7,7 @@ from typing import NoReturn
 
 from .. import __version__
 from .arguments import (
+    deviation_bound,
     non_negative_number,
     positive_int,
     positive_number,
@@ -141,6 +142,13 @@ def _add_planner_options(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--seed", type=whole_number(0), metavar="N", help="seed of those starts (default 0)"
+    )
+    g.add_argument(
+        "--max-deviation",
+        type=deviation_bound,
+        metavar="M,RAD",
+        help="the most any row may leave the screw (m, rad); a repair beyond it ends with status "
+        "deviation_exceeded (default: no bound)",
     )
 
 
@@ -277,6 +285,14 @@ def build_parser() -> argparse.ArgumentParser:
         default=0.01,
         metavar="M",
         help="clearance (m, >= 0, default 0.01)",
+    )
+    plan.add_argument(
+        "--safety-margin",
+        type=non_negative_number,
+        default=None,
+        metavar="M",
+        help="distance the qp rows keep beyond the clearance for their linearisation "
+        "(m, 0 to 0.05, default 0.002)",
     )
     _add_output_options(plan, f"{OUT}/plan")
     _add_planner_options(plan)

@@ -46,12 +46,19 @@ SAFETY_MARGIN = 2e-3
 ``max_step``, and the linearised distance misses second-order terms of that size (a link turning
 towards an obstacle while it slides along it)."""
 
+MAX_SAFETY_MARGIN = 0.05
+"""The largest safety margin a plan accepts (m), ``PlanOptions.safety_margin``."""
+
 BLOCKING_DISTANCE = SAFETY_MARGIN + 3e-3
 """A path that stops short of the goal within ``clearance + BLOCKING_DISTANCE`` (m) of an
 obstacle is blocked by it."""
 
 WATCH_DISTANCE = 0.1
 """Pairs farther apart than this (m) give no row (unless the clearance asks for more)."""
+
+BINDING_SLACK = 1e-3
+"""A pair within this (m) of the distance the rows keep is named as binding where no wanted
+displacement is known."""
 
 _FAR = 1e3
 _PROBE = "sclerp_qp_probe"
@@ -61,17 +68,30 @@ _PROBE = "sclerp_qp_probe"
 
 
 class GeomDistance(NamedTuple):
-    """The signed distance between a robot geom and an obstacle geom at one row.
+    """The signed distance between a robot geom and an obstacle geom (or another robot geom).
 
     Attributes:
         distance: Signed distance (m), negative when they overlap.
         robot_geom: Name of the robot geom.
-        obstacle: Name of the obstacle geom.
+        obstacle: Name of the obstacle geom, or of the other robot geom of a self pair.
+        self_pair: True for two robot geoms (non-adjacent links), False for an obstacle.
     """
 
     distance: float
     robot_geom: str
     obstacle: str
+    self_pair: bool = False
+
+    @property
+    def names(self) -> tuple[str, str]:
+        """``(robot_geom, obstacle)``."""
+        return self.robot_geom, self.obstacle
+
+    def describe(self) -> str:
+        """The pair in words, e.g. ``robot geom 'w0_geom' and obstacle 'ball'``."""
+        if self.self_pair:
+            return f"robot geoms {self.robot_geom!r} and {self.obstacle!r} (a self pair)"
+        return f"robot geom {self.robot_geom!r} and obstacle {self.obstacle!r}"
 
 
 class PathClearance(NamedTuple):
@@ -217,6 +237,21 @@ class ObstacleAvoidance:
         self._fromto = np.empty(6)
         self._jac_a = np.empty((3, self.model.nv))
         self._jac_b = np.empty((3, self.model.nv))
+        self._hand_offset = self._site_offset(robot, robot_ids)
+
+    def _site_offset(self, robot: Robot, robot_ids: list[int]) -> float | None:
+        """See :meth:`hand_offset`: measured at the home configuration (it does not depend on q)."""
+        m = self.model
+        site = m.site(robot.ee_site).id
+        own = [g for g in robot_ids if m.geom_bodyid[g] == m.site_bodyid[site]]
+        if not own:
+            return None
+        self._set(robot.q_home)
+        probe = m.geom(_PROBE).id
+        self.data.geom_xpos[probe] = self.data.site_xpos[site]
+        self.data.geom_xmat[probe] = np.eye(3).ravel()
+        gaps = [mujoco.mj_geomDistance(m, self.data, probe, g, _FAR, None) for g in own]
+        return float(min(gaps))
 
     def _joined(self, robot_geom: int, scene_geom: int) -> bool:
         """True if a scene geom belongs to the robot's own fixed base: its body (not the world)
@@ -269,14 +304,35 @@ class ObstacleAvoidance:
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_comPos(self.model, self.data)
 
-    def __call__(self, q: NDArray) -> tuple[NDArray, NDArray] | None:
-        """The rows ``G dq <= h`` at ``q`` for every pair within ``margin``, or None if none."""
+    @property
+    def keep(self) -> float:
+        """The distance the rows keep (m): ``clearance + safety``."""
+        return self.clearance + self.safety
+
+    def __call__(self, q: NDArray, margin_scale: float = 1.0) -> tuple[NDArray, NDArray] | None:
+        """The rows ``G dq <= h`` at ``q`` for every pair within ``margin``, or None if none.
+
+        Args:
+            q: The configuration.
+            margin_scale: The share of :attr:`safety` the rows keep, in [0, 1]: 1 for a QP whose
+                box is the full step; ``(|dq| / step)^2`` (:func:`margin_scale`) for a known
+                displacement ``dq``, whose second-order error shrinks with its square.
+        """
+        rows = self._rows(q, margin_scale)
+        if not rows:
+            return None
+        return np.array([r[2] for r in rows]), np.array([r[3] for r in rows])
+
+    def _rows(
+        self, q: NDArray, margin_scale: float = 1.0
+    ) -> list[tuple[int, float, NDArray, float]]:
+        """``(pair, distance, G row, h)`` of every pair within ``margin`` at ``q``."""
         m, d = self.model, self.data
         self._set(q)
         centres = d.geom_xpos[self._pairs]
         gap = np.linalg.norm(centres[:, 0] - centres[:, 1], axis=1) - self._rbound
         near = np.flatnonzero(~self._bounded | (gap < self.margin))
-        G, h = [], []
+        out = []
         fromto, jac_a, jac_b = self._fromto, self._jac_a, self._jac_b
         for k in near:
             a, b = self._pairs[k]
@@ -293,13 +349,73 @@ class ObstacleAvoidance:
                 n = -n
             mujoco.mj_jac(m, d, jac_a, None, fromto[:3], m.geom_bodyid[a])
             mujoco.mj_jac(m, d, jac_b, None, fromto[3:], m.geom_bodyid[b])
-            G.append(n @ (jac_a[:, self._dof] - jac_b[:, self._dof]))
+            G = n @ (jac_a[:, self._dof] - jac_b[:, self._dof])
             # Overlapping pairs may not sink deeper (dq = 0 stays feasible); others keep clear.
-            keep = self.clearance + self.safety
-            h.append(self.gain * (dist - keep) if dist >= 0.0 else 0.0)
-        if not G:
+            keep = self.clearance + self.safety * margin_scale
+            h = self.gain * (dist - keep) if dist >= 0.0 else 0.0
+            out.append((int(k), float(dist), G, float(h)))
+        return out
+
+    def binding(self, q: NDArray, direction: NDArray | None = None) -> GeomDistance | None:
+        """The pair whose row binds at ``q``, or None.
+
+        Candidates are the pairs (self pairs included) within :data:`BINDING_SLACK` of the
+        distance the rows keep (or closer). With ``direction`` (a wanted joint displacement), the
+        candidate it brings closest fastest (``n^T (J_a - J_b) direction`` per unit gradient)
+        binds; otherwise, or when it brings none closer, the candidate with the least slack.
+        """
+        rows = [r for r in self._rows(q) if r[1] - self.keep <= BINDING_SLACK]
+        if not rows:
             return None
-        return np.array(G), np.array(h)
+        if direction is not None:
+            rate = [
+                float(G @ direction) / max(float(np.linalg.norm(G)), 1e-12) for _, _, G, _ in rows
+            ]
+            j = int(np.argmax(rate))
+            if rate[j] > 0.0:
+                return self._pair(rows[j][0], rows[j][1])
+        k, dist = min(((k, dist) for k, dist, _, _ in rows), key=lambda r: r[1])
+        return self._pair(k, dist)
+
+    def _pair(self, k: int, distance: float) -> GeomDistance:
+        a, b = self._pairs[k]
+        return GeomDistance(
+            distance,
+            self.model.geom(a).name,
+            self.model.geom(b).name,
+            k >= len(self._obstacle_pairs),
+        )
+
+    def pair_distances(self, q: NDArray) -> list[GeomDistance]:
+        """Every distance the rows watch at ``q``: robot-obstacle pairs, then self pairs."""
+        return [self._pair(k, float(d)) for k, d in enumerate(self._distance_row(q))]
+
+    def _distance_row(self, q: NDArray) -> NDArray:
+        """(P,) the distance of every watched pair at ``q`` (``mj_geomDistance``, no margin)."""
+        self._set(q)
+        m, d = self.model, self.data
+        return np.array([mujoco.mj_geomDistance(m, d, a, b, _FAR, None) for a, b in self._pairs])
+
+    def sinking_row(self, rows: ArrayLike) -> tuple[int, GeomDistance] | None:
+        """The first row of a path where a pair comes closer than its allowance, and that pair;
+        None if no row does.
+
+        A pair's allowance is ``clearance`` or its distance at ``rows[0]``, whichever is smaller,
+        less :data:`CLEARANCE_TOLERANCE`: no row may come closer than the clearance to an
+        obstacle (or two watched links to each other) unless the start already does, and then
+        no deeper than the start.
+        """
+        rows = np.asarray(rows, dtype=float)
+        if len(rows) < 2 or len(self._pairs) == 0:
+            return None
+        allowed = np.minimum(self._distance_row(rows[0]), self.clearance) - CLEARANCE_TOLERANCE
+        for i in range(1, len(rows)):
+            d = self._distance_row(rows[i])
+            short = np.flatnonzero(d < allowed)
+            if short.size:
+                k = int(short[np.argmin(d[short] - allowed[short])])
+                return i, self._pair(k, float(d[k]))
+        return None
 
     def distances(self, q: NDArray) -> list[GeomDistance]:
         """Every robot-obstacle distance at ``q`` (``mj_geomDistance``, no margin)."""
@@ -317,6 +433,14 @@ class ObstacleAvoidance:
     def containing(self, point: ArrayLike) -> GeomDistance | None:
         """The obstacle closest to ``point`` (world frame) if the point is within the clearance of
         it (negative distance: inside it), else None. ``robot_geom`` names the point."""
+        closest = self.nearest_obstacle(point)
+        if closest is None or closest.distance >= self.clearance:
+            return None
+        return closest
+
+    def nearest_obstacle(self, point: ArrayLike) -> GeomDistance | None:
+        """The obstacle closest to ``point`` (world frame), its signed distance (negative inside),
+        or None without obstacles. ``robot_geom`` names the point."""
         m, d = self.model, self.data
         probe = m.geom(_PROBE).id
         d.geom_xpos[probe] = np.asarray(point, dtype=float)  # static geoms are not moved
@@ -325,10 +449,19 @@ class ObstacleAvoidance:
             GeomDistance(float(mujoco.mj_geomDistance(m, d, probe, b, _FAR, None)), "point", name)
             for name, b in ((n, m.geom(n).id) for n in self.obstacle_names)
         ]
-        closest = min(near, default=None)
-        if closest is None or closest.distance >= self.clearance:
-            return None
-        return closest
+        return min(near, default=None)
+
+    def hand_offset(self) -> float | None:
+        """The signed distance (m) from the end-effector site to the collision geoms of its own
+        body (negative inside one: minus the depth, the radius of the ball about the site that the
+        geom contains), or None if that body has none.
+
+        A robot geom keeps the clearance only if the site stays ``clearance - offset`` from every
+        obstacle (the geom is rigid with the site, and a distance changes by at most the distance
+        moved), so a screw whose poses take the site nearer forces the hand off them (see
+        :mod:`sclerp_qp.planning.deviation_report`).
+        """
+        return self._hand_offset
 
     def path_clearance(self, rows: ArrayLike) -> PathClearance | None:
         """The robot-obstacle clearance of every row of a path, or None without obstacles."""
@@ -353,28 +486,79 @@ def _robot_bodies(model: mujoco.MjModel, joint_bodies: ArrayLike) -> NDArray[np.
     return moving
 
 
-def blocked_message(path: PathClearance, clearance: float, reached: bool) -> str | None:
-    """Why obstacles block a path, or None if they do not.
+def blocked_message(
+    path: PathClearance,
+    clearance: float,
+    safety: float,
+    reached: bool,
+    binding: GeomDistance | None = None,
+) -> str | None:
+    """Why clearance pairs (obstacles, or the robot's own links) block a path, or None.
 
     A path is blocked if a row comes closer to an obstacle than ``clearance`` (less
-    :data:`CLEARANCE_TOLERANCE`), or if it stops short of the goal within
-    :data:`BLOCKING_DISTANCE` of the clearance at its last row.
+    :data:`CLEARANCE_TOLERANCE`), or if it stops short of the goal where a pair binds
+    (``binding``, found by the caller at the last row; self pairs included), or, without one,
+    within :data:`BLOCKING_DISTANCE` of the clearance at its last row. (Self pairs that come
+    closer than allowed are :meth:`ObstacleAvoidance.sinking_row`'s.)
     """
     colliding = np.flatnonzero(path.per_row < clearance - CLEARANCE_TOLERANCE)
     if colliding.size:
         row = int(colliding[0])
         c, worst = path.closest[row], path.minimum
+        start = " (the start itself)" if row == 0 else ""
         return (
-            f"obstacle {c.obstacle!r} blocks the path: from row {row} robot geom "
+            f"obstacle {c.obstacle!r} blocks the path: from row {row}{start} robot geom "
             f"{c.robot_geom!r} is within the clearance {clearance * 1e3:.1f} mm of it "
             f"({c.distance * 1e3:.1f} mm); the closest is {worst.distance * 1e3:.1f} mm "
             f"({worst.robot_geom!r} and {worst.obstacle!r}) at row {path.worst_row}"
         )
+    if reached:
+        return None
     last = path.closest[-1]
-    if not reached and last.distance <= clearance + BLOCKING_DISTANCE:
-        return (
-            f"obstacle {last.obstacle!r} blocks the path at row {len(path.per_row) - 1}: robot "
-            f"geom {last.robot_geom!r} is {last.distance * 1e3:.1f} mm from it "
-            f"(clearance {clearance * 1e3:.1f} mm)"
-        )
-    return None
+    if binding is None and last.distance > clearance + BLOCKING_DISTANCE:
+        return None
+    pair = last if binding is None else binding
+    apart = "they are" if pair.self_pair else f"robot geom {pair.robot_geom!r} is"
+    return (
+        f"{_blocker(pair)} the path at row {len(path.per_row) - 1}: {apart} "
+        f"{pair.distance * 1e3:.2f} mm {'apart' if pair.self_pair else 'from it'}, "
+        f"{kept_distance(pair.distance, clearance, safety)}"
+    )
+
+
+def margin_scale(dq: NDArray, step: NDArray) -> float:
+    """The share of the safety margin a displacement ``dq`` needs: ``min(1, max_i |dq_i| /
+    step_i)^2``. The margin bounds the second-order error of a full step; the error of a
+    displacement is quadratic in its size."""
+    return min(1.0, float(np.max(np.abs(dq) / step))) ** 2
+
+
+def sinking_sentence(row: int, pair: GeomDistance) -> str:
+    """Where a path comes closer than :meth:`ObstacleAvoidance.sinking_row` allows."""
+    return (
+        f"at row {row} {pair.describe()} are {pair.distance * 1e3:.1f} mm apart, closer than the "
+        "clearance, or than at the start, allows"
+    )
+
+
+def _blocker(pair: GeomDistance) -> str:
+    if pair.self_pair:
+        return f"robot geoms {pair.robot_geom!r} and {pair.obstacle!r} (a self pair) block"
+    return f"obstacle {pair.obstacle!r} blocks"
+
+
+def kept_distance(distance: float, clearance: float, safety: float) -> str:
+    """How ``distance`` stands against the distance the rows keep, the margin shown."""
+    keep = clearance + safety
+    if abs(distance - keep) <= 5e-5:
+        where = "at"
+    elif distance < keep:
+        where = "within"
+    else:
+        where = f"{(distance - keep) * 1e3:.2f} mm beyond"
+    return (
+        f"{where} the distance the rows keep: clearance {clearance * 1e3:.1f} mm + safety "
+        f"margin {safety * 1e3:.1f} mm = {keep * 1e3:.1f} mm (PlanOptions.safety_margin, 0 to "
+        f"{MAX_SAFETY_MARGIN * 1e3:.0f} mm, the rows' allowance for their linearisation: a "
+        "smaller one lets them come nearer, the path itself must keep the clearance)"
+    )

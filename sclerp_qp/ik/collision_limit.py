@@ -72,9 +72,9 @@ class CollisionLimit(mink.Limit):
         """Build the ObstacleAvoidance (``clearance``, ``gain``, ``margin``, ... as its options)."""
         return cls(robot, ObstacleAvoidance(robot, obstacles, **options))  # type: ignore[arg-type]
 
-    def rows(self, q: NDArray) -> tuple[NDArray, NDArray] | None:
+    def rows(self, q: NDArray, margin_scale: float = 1.0) -> tuple[NDArray, NDArray] | None:
         """The rows ``G dq <= h`` at the robot's ``q``, ``G`` on the robot's n dofs, or None."""
-        return self.avoidance(q)
+        return self.avoidance(q, margin_scale)
 
     def compute_qp_inequalities(
         self, configuration: mink.Configuration, dt: float

@@ -59,7 +59,9 @@ class RowSolver(Protocol):
         origin: NDArray | None = None,
     ) -> NDArray | None: ...
 
-    def inequalities(self, q: NDArray) -> tuple[NDArray, NDArray] | None: ...
+    def inequalities(
+        self, q: NDArray, margin_scale: float = 1.0
+    ) -> tuple[NDArray, NDArray] | None: ...
 
 
 Kinematics = Callable[[NDArray], "tuple[NDArray, NDArray]"]

@@ -210,11 +210,14 @@ class RowQP:
             return None
         return np.minimum(np.maximum(x, lo, out=x), hi, out=x)
 
-    def inequalities(self, q: ArrayLike) -> tuple[NDArray, NDArray]:
+    def inequalities(self, q: ArrayLike, margin_scale: float = 1.0) -> tuple[NDArray, NDArray]:
         """The user limits' (and collision limit's) rows ``G dq <= h`` at ``q``, ``dt = 1``.
 
         Args:
             q: The robot's configuration (n,).
+            margin_scale: The share of its safety margin a collision limit's rows keep
+                (:meth:`~sclerp_qp.ik.collision.ObstacleAvoidance.__call__`): 1 for a row QP,
+                less for a known small displacement.
 
         Returns:
             ``(G, h)`` with ``G`` of shape (m, n) on the robot's dofs and ``h`` (m,); ``m = 0``
@@ -222,7 +225,7 @@ class RowQP:
         """
         q = self.robot.check_q(q)
         self._set(q)
-        G, h = self._rows(q)
+        G, h = self._rows(q, margin_scale)
         if G is None:
             return np.zeros((0, self.n)), np.zeros(0)
         return G, h
@@ -330,12 +333,12 @@ class RowQP:
             return G, h
         return G, h - G @ (q - origin)
 
-    def _rows(self, q: NDArray) -> tuple[NDArray | None, NDArray | None]:
+    def _rows(self, q: NDArray, margin_scale: float = 1.0) -> tuple[NDArray | None, NDArray | None]:
         """The stacked limit rows on the robot's dofs, or ``(None, None)`` without any."""
         G_parts, h_parts = [], []
         for limit in self.limits:
             if isinstance(limit, CollisionLimit):
-                rows = limit.rows(q)
+                rows = limit.rows(q, margin_scale)
                 if rows is None:
                     continue
                 G, h = rows

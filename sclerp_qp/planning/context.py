@@ -69,9 +69,9 @@ class BudgetedRow:
         self.left -= 1
         return self.row.solve(q, T_target, lo, hi, posture, weights, origin)
 
-    def inequalities(self, q: NDArray) -> tuple[NDArray, NDArray] | None:
+    def inequalities(self, q: NDArray, margin_scale: float = 1.0) -> tuple[NDArray, NDArray] | None:
         """The wrapped solver's extra rows."""
-        return self.row.inequalities(q)
+        return self.row.inequalities(q, margin_scale)
 
 
 class Bounds(NamedTuple):
@@ -120,6 +120,7 @@ class PlanContext:
         progress: The caller's progress callback (``plan(..., progress=...)``), or None.
         deadline: When ``PlanOptions.time_budget`` ends (``time.perf_counter()`` seconds), or
             inf.
+        avoid: The clearance rows' pairs and distances (obstacles and self pairs), or None.
     """
 
     robot: Kinematic
@@ -129,6 +130,7 @@ class PlanContext:
     guarded: bool
     progress: ProgressCallback | None = None
     deadline: float = math.inf
+    avoid: ObstacleAvoidance | None = None
 
     @classmethod
     def of(
@@ -148,7 +150,14 @@ class PlanContext:
         deadline = math.inf if budget is None else time.perf_counter() + budget
         bounds = Bounds.of(robot, opts.max_step)
         return cls(
-            robot, opts, bounds, budgeted, bool(limits), progress=progress, deadline=deadline
+            robot,
+            opts,
+            bounds,
+            budgeted,
+            bool(limits),
+            progress=progress,
+            deadline=deadline,
+            avoid=avoid,
         )
 
     @property
@@ -162,15 +171,17 @@ class PlanContext:
         return Tolerance(self.opts.position_tolerance, self.opts.orientation_tolerance)
 
     def admissible(self, q: NDArray) -> bool:
-        """True if ``q`` satisfies the extra rows with ``dq = 0`` (e.g. keeps its clearance)."""
-        rows = self.row.inequalities(q)
+        """True if ``q`` satisfies the extra rows with ``dq = 0`` (e.g. keeps its clearance: a
+        configuration at rest needs no safety margin)."""
+        rows = self.row.inequalities(q, 0.0)
         return rows is None or bool(np.all(rows[1] >= 0.0))
 
 
 @dataclass
 class Draft:
     """What a method (``qp`` or ``pinv``) hands to the result: its rows and its own account of
-    them, a draft that ``_result`` checks by forward kinematics before anything is reported."""
+    them, a draft that :func:`~.verdict.verdict` checks by forward kinematics before anything is
+    reported."""
 
     rows: list[NDArray]
     iterations: int

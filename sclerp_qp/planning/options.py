@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+import numbers
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -11,6 +13,7 @@ import mink
 from .._checks import check_bool, check_int, check_positive, check_real, shown
 from ..errors import InvalidInputError, UnknownChoiceError
 from ..geometry.screw import get_schedule
+from ..ik.collision import MAX_SAFETY_MARGIN, SAFETY_MARGIN
 from ..ik.solvers import check_solver
 from ..ik.weights import QpWeights
 from ..robot.obstacles import check_obstacles
@@ -112,6 +115,19 @@ class PlanOptions:
             then returns the best path found so far (never worse than the row repairs', which are
             kept where they are closer to the screw), the diagnosis of the deviation is skipped,
             and the message says so.
+        safety_margin: The distance (m) the ``qp`` rows keep beyond ``clearance``, in [0, 0.05]
+            (:data:`~sclerp_qp.ik.collision.MAX_SAFETY_MARGIN`): a row moves each joint by up to
+            ``max_step``, and the linearised distance of a clearance row misses second-order
+            terms of about this size.
+            A pair already closer than ``clearance + safety_margin`` may not come closer, so a
+            path that must bring two geoms a little nearer (a few tenths of a millimetre on a
+            short move) is blocked by it; a smaller margin lets it through, and every row is still
+            checked against ``clearance`` itself by ``mj_geomDistance``. Messages show it.
+        max_deviation: None (default), or ``(metres, radians)``: the largest position and
+            orientation deviation of any row from the screw the user accepts, at least the
+            tolerances. A reached path beyond it is not a success: its status is
+            ``deviation_exceeded``, ``q`` is the closest path found, and the message gives its
+            deviation beside the bound (and what the limits force, where that is shown).
     """
 
     position_tolerance: float = 1e-4
@@ -132,6 +148,8 @@ class PlanOptions:
     obstacles: tuple = ()
     clearance: float = 0.01
     time_budget: float | None = None
+    safety_margin: float = SAFETY_MARGIN
+    max_deviation: tuple[float, float] | None = None
 
     def validated(self) -> PlanOptions:
         """Return self after checking every field; raise naming the first bad one."""
@@ -167,6 +185,12 @@ class PlanOptions:
             raise InvalidInputError(
                 f"clearance must be in [0, {MAX_CLEARANCE:g}] (m), got {shown(self.clearance)}"
             )
+        margin = check_real(self.safety_margin, "safety_margin")
+        if not 0.0 <= margin <= MAX_SAFETY_MARGIN:
+            raise InvalidInputError(
+                f"safety_margin must be in [0, {MAX_SAFETY_MARGIN}] (m), got {self.safety_margin!r}"
+            )
+        self._check_max_deviation()
         check_obstacles(self.obstacles)
         if self.time_budget is not None:
             check_positive(self.time_budget, "time_budget")
@@ -186,3 +210,31 @@ class PlanOptions:
                     f"{kind} must be a sequence of mink.{base.__name__} objects, got {shown(items)}"
                 )
         return self
+
+    def _check_max_deviation(self) -> None:
+        """``max_deviation`` is None or (metres, radians), each at least its tolerance."""
+        bound = self.max_deviation
+        if bound is None:
+            return
+        if not isinstance(bound, (tuple, list)) or len(bound) != 2:
+            raise InvalidInputError(
+                f"max_deviation must be None or (metres, radians), got {bound!r}"
+            )
+        for value, unit, tolerance in zip(
+            bound,
+            ("m", "rad"),
+            (
+                ("position_tolerance", self.position_tolerance),
+                ("orientation_tolerance", self.orientation_tolerance),
+            ),
+            strict=True,
+        ):
+            if isinstance(value, bool) or not isinstance(value, numbers.Real) or math.isnan(value):
+                raise InvalidInputError(
+                    f"max_deviation must be None or (metres, radians), got {bound!r}"
+                )
+            if value < tolerance[1]:
+                raise InvalidInputError(
+                    f"max_deviation {value!r} {unit} is below {tolerance[0]} = {tolerance[1]!r}: "
+                    "unrepaired rows lie on the screw only within the tolerances"
+                )

@@ -27,19 +27,20 @@ from numpy.typing import ArrayLike, NDArray
 from .._checks import as_transform
 from ..errors import InvalidConfigurationError, InvalidInputError, UnknownChoiceError
 from ..geometry.screw import ScrewMotion
-from ..ik.collision import ObstacleAvoidance, blocked_message
-from ..ik.multistart import GoalSearch, find_goal_configurations, pose_ik
+from ..geometry.se3 import pose_error
+from ..ik.collision import ObstacleAvoidance, sinking_sentence
+from ..ik.multistart import IkSolution, find_goal_configurations
 from ..robot.kinematic import Kinematic, check_kinematic
 from ..robot.obstacles import check_obstacles
 from .context import PLAN_BUDGET, BudgetExhausted, Draft, PlanContext
 from .diagnostics import Diagnosis, diagnose
-from .evaluate import evaluate_path
 from .joint_line import joint_line
 from .options import PlanOptions, Progress, ProgressCallback, check_progress
 from .pinv import plan_pinv
 from .repairs import REPAIRS, RepairProblem, select
-from .result import PlanResult, Repair, Status
+from .result import PlanResult, Repair
 from .tracker import Track, track
+from .verdict import joined, verdict
 
 METHODS = ("qp", "pinv")
 
@@ -147,14 +148,16 @@ def _plan(
     t0 = time.perf_counter()
     avoid = None
     if opts.obstacles:
-        avoid = ObstacleAvoidance(robot, check_obstacles(opts.obstacles), opts.clearance)
+        avoid = ObstacleAvoidance(
+            robot, check_obstacles(opts.obstacles), opts.clearance, safety=opts.safety_margin
+        )
     if method == "pinv":
         outcome = plan_pinv(robot, q0, T_goal, opts)
     else:
         outcome = _plan_qp(PlanContext.of(robot, opts, avoid, progress), q0, T_goal)
         # Every row inside the limits exactly (the QP box and joint lines stay there up to an ulp).
         outcome.rows = list(np.clip(outcome.rows, robot.lower, robot.upper))
-    return _result(robot, outcome, T_goal, method, opts, time.perf_counter() - t0, avoid)
+    return verdict(robot, outcome, T_goal, method, opts, time.perf_counter() - t0, avoid)
 
 
 # --- input ------------------------------------------------------------------------------------
@@ -193,9 +196,13 @@ def _plan_qp(ctx: PlanContext, q0: NDArray, T_goal: NDArray) -> Draft:
     T_start = ctx.robot.kinematics(q0)[0]
     first = track(ctx, q0, T_start, T_goal)
     iterations = first.iterations
-    if first.done:
-        return Draft(first.rows, iterations)
+    sink = None if ctx.avoid is None else ctx.avoid.sinking_row(first.rows)
+    if sink is None and (first.done or _reaches(ctx, first.rows[-1], T_goal)):
+        return Draft(first.rows, iterations)  # on the screw within the tolerances
     note = f"the screw path is blocked at tau = {first.tau:.3f}"
+    if sink is not None:  # a row's linearised clearance missed: the rows stop before it
+        note = f"the screw path is blocked at row {sink[0]}: {sinking_sentence(*sink)}"
+        first = replace(first, rows=first.rows[: sink[0]], tau=0.0)
     if not opts.repair or not opts.repairs:
         note += " (repair disabled)"
         return Draft(first.rows, iterations, note=note, exhausted=first.exhausted)
@@ -233,10 +240,11 @@ def _repair(
         line = joint_line(q_stuck, closest.q, ctx.bounds.step, opts.max_iterations)
         rows = first.rows + line[1:]
         return Draft(rows, iterations, Repair.JOINT_SPACE, note, search)
-    solutions = [s for s in solutions if ctx.admissible(s.q)]
-    if not solutions:
-        note += "; every goal configuration found violates the extra constraints (obstacles)"
+    admissible = [s for s in solutions if ctx.admissible(s.q)]
+    if not admissible:
+        note = joined(note, _inadmissible_note(ctx, solutions, q0))
         return Draft(first.rows, iterations, note=note)
+    solutions = admissible
 
     solutions.sort(key=lambda s: float(np.abs(s.q - q0).max()))
     problem = RepairProblem(ctx, q0, T_start, T_goal, first, solutions)
@@ -245,11 +253,13 @@ def _repair(
     best = chosen.best
     if best is None:
         note += "; no repair reached the goal"
+        if chosen.refused:
+            note += " keeping the clearance: refused " + ", ".join(chosen.refused)
         return Draft(first.rows, iterations, note=note, exhausted=first.exhausted)
-    best_note = _joined(note, best.note) if best.note else ""
+    best_note = joined(note, best.note) if best.note else ""
     found = Diagnosis(None, None)
     if not chosen.on_screw and ctx.out_of_time:
-        best_note = _joined(best_note or note, "the deviation was not diagnosed (time budget)")
+        best_note = joined(best_note or note, "the deviation was not diagnosed (time budget)")
     elif not chosen.on_screw:
         found = diagnose(
             ctx.robot,
@@ -262,8 +272,6 @@ def _repair(
             (opts.position_tolerance, opts.orientation_tolerance),
             opts.solver,
         )
-        for sentence in found.sentences():
-            best_note = _joined(best_note, sentence) if best_note else sentence
     return Draft(
         best.rows,
         iterations,
@@ -274,120 +282,22 @@ def _repair(
     )
 
 
-# --- the result -------------------------------------------------------------------------------
+def _reaches(ctx: PlanContext, q: NDArray, T_goal: NDArray) -> bool:
+    """True if ``T_world_ee(q)`` is within both tolerances of ``T_goal`` (by FK)."""
+    e = pose_error(ctx.robot.kinematics(q)[0], T_goal)
+    return ctx.tolerance.met(float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:])))
 
 
-def _result(
-    robot: Kinematic,
-    out: Draft,
-    T_goal: NDArray,
-    method: str,
-    opts: PlanOptions,
-    seconds: float,
-    avoid: ObstacleAvoidance | None = None,
-) -> PlanResult:
-    q = np.array(out.rows)
-    T_start = robot.kinematics(q[0])[0]
-    m = evaluate_path(robot, q, T_start, T_goal)
-    note = out.note
-    if m.reached(opts.position_tolerance, opts.orientation_tolerance):
-        status = Status.JOINT_LIMITS_VIOLATED if m.violations else Status.REACHED
-    elif out.diverged:
-        status = Status.DIVERGED
-    elif out.search is not None:
-        status = Status.UNREACHABLE
-        note = _unreachable_note(robot, T_goal, out.search, opts)
-    elif out.exhausted:
-        status = Status.MAX_ITERATIONS
-        note = (
-            f"the goal was not reached within the iteration budget (max_iterations = "
-            f"{opts.max_iterations} QP solves a tracking attempt, {PLAN_BUDGET}x that a plan)"
-            if method == "qp"
-            else f"the goal was not reached within {opts.max_iterations} iterations"
-        )
-    else:
-        status = Status.STUCK
-    if m.violations:
-        v = m.violations[0]
-        note = _joined(
-            f"joint {v.joint!r} leaves its limits from row {v.row} "
-            f"(worst {v.value:.4g} at row {v.worst_row}, limit {v.bound:.4g})",
-            note,
-        )
-    if m.max_joint_step > opts.max_step + 1e-12:
-        note = _joined(
-            f"a joint moves {m.max_joint_step:.3g} between two rows (max_step {opts.max_step})",
-            note,
-        )
-    clear = None if avoid is None else avoid.path_clearance(q)
-    reached = m.reached(opts.position_tolerance, opts.orientation_tolerance)
-    blocked = None if clear is None else blocked_message(clear, opts.clearance, reached)
-    inside = None if avoid is None else _goal_inside(avoid, T_goal, opts.clearance)
-    if inside is not None and (blocked is not None or not reached):
-        blocked = _joined(inside, blocked or "")  # the goal first, also where a path got there
-    if blocked is not None:
-        status, note = Status.BLOCKED, _joined(blocked, note)
-    success = status is Status.REACHED and m.max_joint_step <= opts.max_step + 1e-12
-    return PlanResult(
-        q=q,
-        poses=m.poses,
-        T_start=T_start,
-        T_goal=T_goal,
-        method=method,
-        status=status,
-        success=success,
-        final_position_error=m.final_position_error,
-        final_orientation_error=m.final_orientation_error,
-        max_limit_violation=m.max_limit_violation,
-        violations=m.violations,
-        max_deviation_position=m.max_deviation_position,
-        max_deviation_orientation=m.max_deviation_orientation,
-        max_joint_step=m.max_joint_step,
-        iterations=out.iterations,
-        seconds=seconds,
-        repair=out.repair,
-        message=note or str(status),
-        min_clearance=None if clear is None else clear.minimum.distance,
-        closest_pair=None if clear is None else clear.minimum[1:],
-        screw_leaves_reach=out.forced,
-        screw_branch_exit=out.branch_exit,
+def _inadmissible_note(ctx: PlanContext, solutions: list[IkSolution], q0: NDArray) -> str:
+    """Why every goal configuration found is refused: the pair closest at the nearest one (self
+    pairs included), against the clearance; or the user's limits."""
+    nearest = min(solutions, key=lambda s: float(np.abs(s.q - q0).max())).q
+    pair = None if ctx.avoid is None else ctx.avoid.binding(nearest)
+    count = f"every goal configuration found ({len(solutions)})"
+    if pair is None:
+        return f"{count} violates the user's limits at rest (their rows G dq <= h need h >= 0)"
+    clearance = ctx.avoid.clearance * 1e3
+    return (
+        f"{count} puts a clearance pair closer than the clearance {clearance:.1f} mm; at the one "
+        f"nearest q_start, {pair.describe()} are {pair.distance * 1e3:.2f} mm apart"
     )
-
-
-def _goal_inside(avoid: ObstacleAvoidance, T_goal: NDArray, clearance: float) -> str | None:
-    """Why the goal itself is blocked (its position inside or too near an obstacle), or None."""
-    hit = avoid.containing(T_goal[:3, 3])
-    if hit is None:
-        return None
-    where = (
-        f"inside obstacle {hit.obstacle!r} ({-hit.distance * 1e3:.1f} mm deep)"
-        if hit.distance < 0.0
-        else f"within the clearance {clearance * 1e3:.1f} mm of obstacle {hit.obstacle!r} "
-        f"({hit.distance * 1e3:.1f} mm)"
-    )
-    return f"obstacle {hit.obstacle!r} blocks the goal: the goal position itself is {where}"
-
-
-def _joined(first: str, rest: str) -> str:
-    """``first; rest``, or ``first`` alone when there is no rest."""
-    return f"{first}; {rest}" if rest else first
-
-
-def _unreachable_note(
-    robot: Kinematic, T_goal: NDArray, search: GoalSearch, opts: PlanOptions
-) -> str:
-    closest = search.closest
-    free = pose_ik(robot, T_goal, closest.q, within_limits=False, solver=opts.solver)
-    base = (
-        f"no configuration inside the limits that reaches the goal was found from "
-        f"{search.starts} IK starts (escalated and polished); the closest is "
-        f"{closest.position_error * 1e3:.1f} mm and {closest.orientation_error:.3f} rad away"
-    )
-    if free.reaches(opts.position_tolerance, opts.orientation_tolerance):
-        excess = np.maximum(robot.lower - free.q, 0.0) + np.maximum(free.q - robot.upper, 0.0)
-        j = int(np.argmax(excess))
-        return base + (
-            f"; a configuration outside the limits reaches it (joint {robot.names[j]!r} "
-            f"at {free.q[j]:.4g}, limits [{robot.lower[j]:.4g}, {robot.upper[j]:.4g}])"
-        )
-    return base

@@ -29,6 +29,9 @@ class Status(str, Enum):
             rows when the start itself is unusable) and the figures are NaN.
         DIVERGED: The ``pinv`` iteration diverged (a row would move a joint by more than pi, or
             to a non-finite value); the path ends at the last row before it.
+        DEVIATION_EXCEEDED: The goal was reached inside the limits, but some row leaves the
+            screw by more than ``PlanOptions.max_deviation``; ``q`` is the closest path found and
+            the message gives its deviation beside the bound.
     """
 
     REACHED = "reached"
@@ -39,6 +42,7 @@ class Status(str, Enum):
     BLOCKED = "blocked"
     ERROR = "error"
     DIVERGED = "diverged"
+    DEVIATION_EXCEEDED = "deviation_exceeded"
 
     def __str__(self) -> str:
         return self.value
@@ -135,6 +139,12 @@ class PlanResult:
             :class:`~sclerp_qp.planning.diagnostics.BranchExit`), so that every path inside the
             limits must leave the screw, even where each pose is reachable on its own; None
             when not shown (a redundant arm, a singularity on the way) or not needed.
+        detour_ratio: For a repaired path, its deviation over what the limits are shown to force
+            at a pose (``screw_leaves_reach``; zero where every sampled pose was reached), each
+            at least 5 mm and 0.05 rad: the larger of the position and orientation ratios. Above
+            2 the path is a detour the message names: more than twice the forced deviation and
+            more than 10 mm or 0.1 rad off the screw (:mod:`~sclerp_qp.planning.deviation_report`).
+            None without a repair, or where ``screw_branch_exit`` forces an amount not shown.
     """
 
     q: NDArray[np.float64]
@@ -159,6 +169,7 @@ class PlanResult:
     closest_pair: tuple[str, str] | None = None
     screw_leaves_reach: ForcedDeviation | None = None
     screw_branch_exit: BranchExit | None = None
+    detour_ratio: float | None = None
 
     @property
     def q_final(self) -> NDArray[np.float64]:

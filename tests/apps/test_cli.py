@@ -334,6 +334,23 @@ PLAN = ["plan", "--robot", "scara", "--start", "0,0,0.1,0"]
         (["bench", "timing", "--cases", "0"], "argument --cases: must be >= 1, got 0"),
         (["bench", "reach", "--cases", "-3"], "argument --cases: must be >= 1, got -3"),
         (["bench", "plan", "--cases", "many"], "argument --cases: must be a positive integer"),
+        (
+            [*PLAN, "--goal", "0.5,0,0.3,1,0,0,0", "--max-deviation", "0.01"],
+            "argument --max-deviation: must be two positive numbers M,RAD (metres, radians)",
+        ),
+        (
+            [*PLAN, "--goal", "0.5,0,0.3,1,0,0,0", "--max-deviation", "1e-6,0.1"],
+            "--max-deviation: max_deviation 1e-06 m is below position_tolerance = 0.0001",
+        ),
+        (
+            [
+                *PLAN,
+                "--goal=0.5,0,0.3,1,0,0,0",
+                "--obstacle=sphere:2,2,2,0.1",
+                "--safety-margin=0.06",
+            ],
+            "--safety-margin: safety_margin must be in [0, 0.05] (m), got 0.06",
+        ),
     ],
 )
 def test_bad_input_exits_2_with_one_line(argv, message, capsys):
@@ -465,3 +482,20 @@ def test_every_command_writes_into_the_ignored_out_folder_by_default():
         "out/door",
         *["out"] * len(BENCHES),
     ]
+
+
+def test_plan_beyond_max_deviation_exits_1_naming_the_status(tmp_path, capsys):
+    from sclerp_qp.geometry.dualquat import quat_from_matrix
+
+    arm = robots.scara()
+    T = arm.fk(np.array([0.7, -0.1, 0.15, 0.5]))
+    goal = ",".join(f"{v:.12f}" for v in [*T[:3, 3], *quat_from_matrix(T[:3, :3])])
+    argv = ["plan", "--robot", "scara", "--start", "0.3,0.5,0.1,0.2", "--goal", goal]
+    argv += ["--method", "pinv", "--out", str(tmp_path / "out")]
+    assert cli.main(argv) == 0, capsys.readouterr().err
+    assert cli.main([*argv, "--max-deviation", "0.0001,0.001"]) == 1
+    err = capsys.readouterr().err
+    assert "pinv/goal1 failed (deviation_exceeded)" in err
+    assert "beyond max_deviation = (0.10 mm, 0.001 rad)" in err
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert "deviation_exceeded" in json.dumps(summary)

@@ -283,6 +283,11 @@ def test_bench_quick_writes_its_table(tmp_path):
             assert s["colliding"] == 0 and s["clearance_mm_min"] >= 9.9, (arm, ball_set)
         else:  # every ball sits on the unobstructed path
             assert s["colliding"] == s["cases"] and s["clearance_mm_min"] < 0.0, (arm, column)
+    forearm = [s for (_, ball_set, _), s in lines.items() if ball_set == "forearm"]
+    assert {s["arm"] for s in forearm} == {"baxter", "panda", "ur5e", "panda_capsules"}
+    assert all(s["detours"] == 0 for s in forearm)  # a near path exists: no detour taken
+    for case in record["cases"]:  # the record is enough to replay a case
+        assert len(case["q_start"]) == len(case["q_goal"]) and case["obstacles"]
 
 
 def test_door_leaf_of_the_door_scene_is_an_obstacle():
@@ -333,3 +338,110 @@ def test_a_clearance_of_a_tenth_plans():
     far = sq.Sphere((1.0, -0.8, 1.0), 0.05)
     res = sq.plan(baxter, q, baxter.fk(q + 0.05), obstacles=[far], clearance=0.1)
     assert res.success and res.min_clearance >= 0.1
+
+
+# --- clearance kept by every repair: no row closer than the clearance, or deeper than the start --
+
+
+def test_sinking_row_finds_the_first_row_inside_the_clearance(scene_robot, plans):
+    free = plans["free"].q  # through the ball
+    avoid = ObstacleAvoidance(scene_robot, ["ball"], CLEARANCE)
+    found = avoid.sinking_row(free)
+    assert found is not None
+    row, pair = found
+    clearance = _ball_clearance(scene_robot, free)
+    assert row == int(np.flatnonzero(clearance < CLEARANCE - CLEARANCE_TOLERANCE)[0])
+    assert pair.obstacle == "ball" and pair.distance == pytest.approx(clearance[row], abs=1e-9)
+    assert avoid.sinking_row(plans["avoid"].q) is None  # the avoiding path keeps it
+
+
+def test_a_start_inside_may_stay_as_deep_but_not_sink_deeper(arm):
+    q0 = np.array(Q_START)
+    ball = sq.Sphere(arm.fk(q0)[:3, 3] + [0.02, 0.0, 0.0], 0.05)  # the hand inside, off-centre
+    avoid = ObstacleAvoidance(arm, [ball], CLEARANCE)
+    depth = min(avoid.distances(q0)).distance
+    assert depth < 0.0
+    assert avoid.sinking_row([q0, q0, q0]) is None  # as deep as the start: allowed
+    moves = [q0 + step for step in 0.05 * np.vstack([np.eye(arm.n), -np.eye(arm.n)])]
+    deeper = min(moves, key=lambda q: min(avoid.distances(q)).distance)
+    assert min(avoid.distances(deeper)).distance < depth - 1e-3
+    row, pair = avoid.sinking_row([q0, q0, deeper])
+    assert row == 2 and pair.distance < depth
+
+
+def _box_under_the_forearm(robot, q0, gap=0.012):
+    """A box whose top is ``gap`` below the nearest geom of Baxter's arm at ``q0``."""
+    probe = ObstacleAvoidance(robot, [], self_collision=False)
+    probe._set(q0)
+    centre = probe.data.geom_xpos[probe.model.geom("w0_geom").id].copy()
+    near, far = 0.0, 0.2
+    for _ in range(40):
+        mid = 0.5 * (near + far)
+        box = sq.Box(centre - [0.0, 0.0, mid], (0.04, 0.04, 0.04), name="floor_box")
+        d = min(ObstacleAvoidance(robot, [box]).distances(q0)).distance
+        near, far = (mid, far) if d < gap else (near, mid)
+    return sq.Box(centre - [0.0, 0.0, far], (0.04, 0.04, 0.04), name="floor_box")
+
+
+def test_a_repair_whose_path_sinks_is_refused_and_a_sequence_starts_clear(arm, monkeypatch):
+    from sclerp_qp.ik.multistart import pose_ik
+    from sclerp_qp.planning import planner
+    from sclerp_qp.planning.repairs import Candidate
+
+    q0 = np.array([0.3, -0.5, 0.2, 1.2, 0.1, 0.4, 0.0])
+    box = _box_under_the_forearm(arm, q0)
+    T_goal = arm.fk(q0)
+    T_goal[:3, 3] += [0.0, 0.0, -0.03]
+    q_goal = pose_ik(arm, T_goal, q0).q
+    avoid = ObstacleAvoidance(arm, [box], CLEARANCE)
+    straight = [q0 + s * (q_goal - q0) for s in np.linspace(0.0, 1.0, 20)]
+    assert avoid.sinking_row(straight) is not None  # the joint line dips into the box
+
+    class Sinking:  # a repair that returns that line as reached
+        kind, fallback, refines = sq.Repair.BLEND, False, False
+
+        def run(self, problem):
+            return Candidate(list(straight), self.kind, 0, True)
+
+    monkeypatch.setattr(planner, "REPAIRS", {"blend": Sinking()})
+    segments = sq.plan_sequence(arm, q0, [T_goal, arm.fk(q0)], obstacles=[box], repairs=("blend",))
+    first = segments[0]
+    assert first.status is sq.Status.BLOCKED and not first.success
+    assert "refused the blend repair's path" in first.message and "'floor_box'" in first.message
+    for seg in segments:
+        assert avoid.sinking_row(seg.q) is None
+    assert min(avoid.distances(segments[1].q[0])).distance >= CLEARANCE - CLEARANCE_TOLERANCE
+
+
+def test_whatever_the_planner_returns_the_result_stops_before_a_sinking_row(arm, monkeypatch):
+    from sclerp_qp.planning import planner
+    from sclerp_qp.planning.context import Outcome
+
+    task = obstacle_task(arm)
+    through = sq.plan(arm, task.q_start, task.T_goal).q  # the free path, through the ball
+    monkeypatch.setattr(planner, "_plan_qp", lambda ctx, q0, T: Outcome(list(through), 1))
+    res = sq.plan(arm, task.q_start, task.T_goal, obstacles=[task.obstacle])
+    avoid = ObstacleAvoidance(arm, [task.obstacle], CLEARANCE)
+    row, pair = avoid.sinking_row(through)
+    assert res.status is sq.Status.BLOCKED and res.rows == row
+    assert np.array_equal(res.q, through[:row])
+    assert f"the path stops before row {row}" in res.message and pair.robot_geom in res.message
+    assert avoid.sinking_row(res.q) is None
+
+
+def test_the_rows_keep_the_share_of_the_margin_their_step_needs(arm):
+    from sclerp_qp.ik.collision import margin_scale
+
+    q = np.array([0.3, -0.5, 0.2, 1.2, 0.1, 0.4, 0.0])
+    ball = sq.Sphere(arm.fk(q)[:3, 3] + [0.0, 0.0, 0.2], 0.05)
+    avoid = ObstacleAvoidance(arm, [ball], CLEARANCE, self_collision=False)
+    near = sorted(d.distance for d in avoid.distances(q) if d.distance < avoid.margin)
+    assert near and min(near) > 0.0  # apart, some within the watch distance
+    for scale in (1.0, 0.25, 0.0):
+        _, h = avoid(q, scale)
+        keep = CLEARANCE + SAFETY_MARGIN * scale
+        np.testing.assert_allclose(sorted(h), sorted(0.5 * (d - keep) for d in near), atol=1e-12)
+    step = np.full(arm.n, 0.1)
+    assert margin_scale(np.zeros(arm.n), step) == 0.0
+    assert margin_scale(0.05 * np.eye(arm.n)[2], step) == pytest.approx(0.25)
+    assert margin_scale(np.full(arm.n, 0.3), step) == 1.0  # at most the full margin

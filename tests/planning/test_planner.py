@@ -199,3 +199,71 @@ def test_a_screw_through_a_wrist_singularity_is_repaired_by_lagging():
     assert _inside(robot, res.q)
     combined = combined_screw_deviation(res.poses, res.T_start, T_goal)
     assert combined <= combined_screw_deviation(lagging.poses, res.T_start, T_goal) + 1e-9
+
+
+# --- max_deviation: a repair beyond the bound is not a success ----------------------------------
+
+
+def _screw_deviation_by_fk(robot, res):
+    from sclerp_qp.planning.evaluate import screw_deviation
+
+    poses = np.stack([robot.fk(q) for q in res.q])
+    return screw_deviation(poses, robot.fk(res.q[0]), res.T_goal)
+
+
+@pytest.fixture(scope="module")
+def blend_detour():
+    """A Panda global move the limits block, repaired by blend alone: ~108 mm off the screw."""
+    from sclerp_qp.apps.bench.plan import make_cases
+
+    robot = robots.panda()
+    case = make_cases(robot, "panda", "global", 1)[0]
+    free = sq.plan(robot, case.q_start, case.T_goal, repairs=("blend",))
+    return robot, case, free
+
+
+def test_a_path_beyond_max_deviation_is_deviation_exceeded_with_the_path_kept(blend_detour):
+    robot, case, free = blend_detour
+    position, orientation = _screw_deviation_by_fk(robot, free)
+    assert free.success and position > 0.05  # the bound below is far exceeded
+    res = sq.plan(robot, case.q_start, case.T_goal, repairs=("blend",), max_deviation=(0.01, 0.1))
+    assert res.status is sq.Status.DEVIATION_EXCEEDED and not res.success
+    assert np.array_equal(res.q, free.q)  # the closest path found, not a truncated one
+    ep, ew = _fk_errors(robot, res.q[-1], case.T_goal)
+    assert ep <= 1e-4 and ew <= 1e-3 and _inside(robot, res.q)  # reached, inside the limits
+    assert f"leaves the screw by {position * 1e3:.2f} mm and {orientation:.3f} rad" in res.message
+    assert "beyond max_deviation = (10.00 mm, 0.100 rad)" in res.message
+    assert "blend repair" in res.message
+
+
+def test_a_path_within_max_deviation_is_reached(blend_detour):
+    robot, case, free = blend_detour
+    position, orientation = _screw_deviation_by_fk(robot, free)
+    bound = (position + 1e-6, orientation + 1e-6)
+    res = sq.plan(robot, case.q_start, case.T_goal, repairs=("blend",), max_deviation=bound)
+    assert res.status is sq.Status.REACHED and res.success
+
+
+def test_max_deviation_holds_on_every_segment_of_a_sequence_and_of_plan_many(blend_detour):
+    robot, case, free = blend_detour
+    goals = [case.T_goal, robot.fk(free.q[-1])]
+    options = {"repairs": ("blend",), "max_deviation": (0.01, 0.1)}
+    segments = sq.plan_sequence(robot, case.q_start, goals, **options)
+    assert segments[0].status is sq.Status.DEVIATION_EXCEEDED
+    assert np.array_equal(segments[1].q[0], segments[0].q[-1])
+    for seg in segments:  # no segment is a success beyond the bound
+        position, orientation = _screw_deviation_by_fk(robot, seg)
+        assert seg.success == (position <= 0.01 and orientation <= 0.1 and seg.status == "reached")
+    many = sq.plan_many(robot, [(case.q_start, case.T_goal)], backend="serial", **options)
+    assert many[0].status is sq.Status.DEVIATION_EXCEEDED and np.array_equal(many[0].q, free.q)
+
+
+def test_pinv_beyond_max_deviation_is_deviation_exceeded(baxter):
+    q0 = np.array([0.3, -0.5, 0.2, 1.2, 0.1, 0.4, 0.0])
+    T_goal = baxter.fk(q0 + 0.3)
+    free = sq.plan(baxter, q0, T_goal, method="pinv")
+    position, _ = _screw_deviation_by_fk(baxter, free)
+    assert free.status is sq.Status.REACHED and position > 1e-4
+    res = sq.plan(baxter, q0, T_goal, method="pinv", max_deviation=(1e-4, 1e-3))
+    assert res.status is sq.Status.DEVIATION_EXCEEDED and not res.success
+    assert "method pinv, no repair" in res.message

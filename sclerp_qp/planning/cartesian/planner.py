@@ -119,7 +119,9 @@ def plan_path(
     lower, upper = np.asarray(robot.lower, float), np.asarray(robot.upper, float)
     # the links always keep apart; with obstacles, the clearance from them and from each other
     kept = opts.clearance if opts.obstacles else 0.0
-    avoid = ObstacleAvoidance(robot, check_obstacles(opts.obstacles), kept)
+    avoid = ObstacleAvoidance(
+        robot, check_obstacles(opts.obstacles), kept, safety=opts.safety_margin
+    )
     avoid = avoid if avoid.pairs else None
     clear = None if avoid is None else BatchClearance(avoid, chain)
     tol = (opts.position_tolerance, opts.orientation_tolerance)
@@ -291,6 +293,9 @@ def _result(robot, opts, kept, T, rows, index, dev, step, clear, failure, start,
     )
     status = Status.REACHED if ok else _status(failure, start)
     message = _message(ok, failure, dp, dw, steps, len(T))
+    beyond = _beyond_bound(dev, opts.max_deviation)
+    if ok and beyond:  # every waypoint reached and every constraint kept, the rows too far off
+        ok, status, message = False, Status.DEVIATION_EXCEEDED, f"{beyond}; {message}"
     return PathResult(
         q=rows,
         poses=poses,
@@ -326,6 +331,16 @@ def _closest(d: NDArray, names: tuple) -> tuple[float, tuple[str, str]] | None:
         return None
     k = np.unravel_index(int(np.argmin(d)), d.shape)
     return float(d[k]), names[k[1]]
+
+
+def _beyond_bound(dev: tuple[float, float], bound: tuple[float, float] | None) -> str:
+    """Why the rows between waypoints are beyond ``PlanOptions.max_deviation``, or ""."""
+    if bound is None or (dev[0] <= bound[0] and dev[1] <= bound[1]):
+        return ""
+    return (
+        f"the rows between waypoints leave their segments by {dev[0] * 1e3:.2f} mm and "
+        f"{dev[1]:.3f} rad, beyond max_deviation = ({bound[0] * 1e3:.2f} mm, {bound[1]:.3f} rad)"
+    )
 
 
 def _status(failure: PathFailure | None, start) -> Status:

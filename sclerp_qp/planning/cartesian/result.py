@@ -70,8 +70,10 @@ class PathResult:
         waypoints: (N, 4, 4) the requested waypoint poses.
         waypoint_index: (N,) increasing: ``q[waypoint_index[i]]`` is waypoint i's configuration.
         status: How it ended: ``REACHED`` (every waypoint within the tolerances and every
-            constraint kept), ``UNREACHABLE``, ``BLOCKED`` (obstacles), ``STUCK`` (a
-            reconfiguration beyond ``max_waypoint_step`` is needed), or the start move's status.
+            constraint kept), ``DEVIATION_EXCEEDED`` (that, but a row between waypoints leaves its
+            segment by more than ``max_deviation``), ``UNREACHABLE``, ``BLOCKED`` (obstacles),
+            ``STUCK`` (a reconfiguration beyond ``max_waypoint_step`` is needed), or the start
+            move's status.
         success: True only if ``status`` is ``REACHED``: every waypoint within the tolerances,
             every waypoint step within ``max_waypoint_step``, every row inside the limits, no
             joint moving more than ``max_step`` between rows and every row clear.

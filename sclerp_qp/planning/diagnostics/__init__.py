@@ -35,10 +35,6 @@ class Diagnosis(NamedTuple):
     forced: ForcedDeviation | None
     branch_exit: BranchExit | None
 
-    def sentences(self) -> list[str]:
-        """The result message's account of each figure found, in order."""
-        return [f.sentence() for f in (self.forced, self.branch_exit) if f is not None]
-
 
 def diagnose(
     robot: Robot,

@@ -94,16 +94,6 @@ class ForcedDeviation(NamedTuple):
     position: float
     orientation: float
 
-    def sentence(self) -> str:
-        """The result message's account of it."""
-        a, b = self.tau_range
-        return (
-            f"no configuration inside the limits was found reaching the screw for tau in "
-            f"[{a:.2f}, {b:.2f}] (the closest pose found is up to {self.position * 1e3:.1f} mm and "
-            f"{self.orientation:.3f} rad away): the limits likely force up to that much "
-            "deviation there"
-        )
-
 
 class TauReach(NamedTuple):
     """What the search found at one sampled pose of the screw.

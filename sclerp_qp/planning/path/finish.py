@@ -130,7 +130,7 @@ def verify_rows(problem: PathProblem, rows: NDArray, depth: int = 4) -> NDArray 
 
 
 def _honour(fn: RowConstraints, a: NDArray, b: NDArray, depth: int) -> NDArray | None:
-    got = fn(a)
+    got = fn(a, b - a)
     if got is None or len(got[1]) == 0:
         return b[None]
     G, h = np.atleast_2d(np.asarray(got[0], float)), np.asarray(got[1], float)

@@ -26,8 +26,10 @@ from ...robot.kinematic import Kinematic
 from ...robot.poe import batch_kinematics
 from ...robot.robot import Robot
 
-RowConstraints = Callable[[NDArray], "tuple[NDArray, NDArray] | None"]
-"""``row_constraints(q) -> (G, h) | None``: rows ``G dq <= h`` on the displacement from ``q``."""
+RowConstraints = Callable[[NDArray, NDArray], "tuple[NDArray, NDArray] | None"]
+"""``row_constraints(q, dq) -> (G, h) | None``: rows ``G dq' <= h`` on a displacement ``dq'`` from
+``q``, for the displacement ``dq`` about to be taken or checked (a clearance row's safety margin
+shrinks with its size, :func:`~sclerp_qp.ik.collision.margin_scale`)."""
 
 TrackRows = Callable[[NDArray, NDArray, NDArray], Sequence[NDArray]]
 """``track_rows(q0, T_from, T_to) -> rows``: follow ``sclerp(T_from, T_to, tau)`` from ``q0``;
@@ -49,7 +51,7 @@ class PathProblem(NamedTuple):
         position_tolerance: The last row reaches the goal within this (m).
         orientation_tolerance: And within this (rad).
         row_constraints: Extra rows ``G dq <= h`` on each row's displacement from the row before,
-            evaluated there, or None.
+            evaluated there for that displacement (:data:`RowConstraints`), or None.
         orientation_weight: ``w`` of the optimised error ``c_k`` (m/rad): the reported measure's
             0.1 by default; :func:`~.optimize.tighten_position` lowers it.
     """

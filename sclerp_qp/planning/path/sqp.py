@@ -9,10 +9,10 @@ With rows ``q_0 = q_start`` (fixed), ``q_1 .. q_K`` and one free, monotone screw
     c_k = |p_k(q_k) - p(\tau_k)| + w \, \angle(R(\tau_k)^T R_k(q_k))
 
 subject to ``lower <= q_k <= upper`` and ``|q_k - q_{k-1}| <= step`` (per joint) on every row, and
-optionally ``G (q_k - q_{k-1}) <= h`` with ``(G, h) = row_constraints(q_{k-1})`` (obstacle
-clearance rows, user limits). ``w = 0.1 m/rad`` keeps orientation in the objective: minimising
-position alone trades it away. The last row is pulled to ``T_goal`` by a stiff penalty (its
-``tau`` is fixed at 1), so the goal configuration may slide along its self-motion.
+optionally ``G (q_k - q_{k-1}) <= h`` with ``(G, h) = row_constraints(q_{k-1}, q_k - q_{k-1})``
+(obstacle clearance rows, user limits). ``w = 0.1 m/rad`` keeps orientation in the objective:
+minimising position alone trades it away. The last row is pulled to ``T_goal`` by a stiff penalty
+(its ``tau`` is fixed at 1), so the goal configuration may slide along its self-motion.
 
 Each iteration is one Gauss-Newton QP of the whole path: the pose error is linearised in ``q_k``
 and ``tau_k`` (:mod:`.terms`); the largest ``c_k`` becomes an epigraph variable ``t`` with one
@@ -255,7 +255,7 @@ class Sqp:
         out, total = [], 0.0
         d = np.diff(rows_with_start, axis=0)
         for k in range(self.K):
-            got = fn(rows_with_start[k])
+            got = fn(rows_with_start[k], d[k])
             if got is None:
                 G, h = np.zeros((0, self.n)), np.zeros(0)
             else:

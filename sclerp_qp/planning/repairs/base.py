@@ -19,7 +19,7 @@ from ...ik.multistart import IkSolution
 from ...robot.kinematic import Kinematic
 from ...robot.poe import batch_kinematics
 from ..context import PlanContext
-from ..evaluate import combined_screw_deviation
+from ..evaluate import combined_screw_deviation, screw_deviation
 from ..result import Repair
 from ..tracker import Track
 
@@ -36,6 +36,8 @@ class Candidate(NamedTuple):
         deviation: Its largest combined distance from the screw (m-eq: position + 0.1 m/rad
             orientation at each row's nearest point of the screw), by FK; NaN until
             :meth:`measured`.
+        position: Its largest position distance from the screw (m), by FK; NaN until measured.
+        orientation: Its largest orientation distance from the screw (rad); NaN until measured.
     """
 
     rows: list[NDArray]
@@ -44,6 +46,8 @@ class Candidate(NamedTuple):
     reached: bool
     note: str = ""
     deviation: float = math.nan
+    position: float = math.nan
+    orientation: float = math.nan
 
     @classmethod
     def of(cls, track: Track, repair: Repair) -> Candidate:
@@ -51,9 +55,14 @@ class Candidate(NamedTuple):
         return cls(track.rows, repair, track.iterations, track.done)
 
     def measured(self, robot: Kinematic, T_start: NDArray, T_goal: NDArray) -> Candidate:
-        """This candidate with its :attr:`deviation` from the screw ``T_start -> T_goal``."""
+        """This candidate with its deviations from the screw ``T_start -> T_goal``."""
         poses = batch_kinematics(robot, np.array(self.rows))[0]
-        return self._replace(deviation=combined_screw_deviation(poses, T_start, T_goal))
+        position, orientation = screw_deviation(poses, T_start, T_goal)
+        return self._replace(
+            deviation=combined_screw_deviation(poses, T_start, T_goal),
+            position=position,
+            orientation=orientation,
+        )
 
 
 @dataclass(frozen=True)

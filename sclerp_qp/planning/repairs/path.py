@@ -5,13 +5,30 @@ from __future__ import annotations
 from typing import ClassVar
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ...geometry.screw import ScrewMotion
+from ...ik.collision import margin_scale
+from ..context import PlanContext
 from ..path import PathProblem, initial_paths, optimize_path, tighten_position
 from ..path.branch_graph import branch_path
+from ..path.problem import RowConstraints
 from ..result import Repair
 from ..tracker import track
 from .base import Candidate, RepairProblem
+
+
+def _row_constraints(ctx: PlanContext) -> RowConstraints:
+    """The row QP's extra rows for a known displacement: the clearance rows keep the share of the
+    safety margin that displacement needs (:func:`~sclerp_qp.ik.collision.margin_scale`), so a
+    short move may come nearer than ``clearance + safety_margin``, never nearer than the
+    clearance."""
+    step = ctx.bounds.step
+
+    def rows(q: NDArray, dq: NDArray) -> tuple[NDArray, NDArray]:
+        return ctx.row.inequalities(q, margin_scale(dq, step))
+
+    return rows
 
 
 class PathRepair:
@@ -20,12 +37,13 @@ class PathRepair:
     Starts: the blocked tracker's rows continued to a goal configuration, joint lines to the goal
     configurations, the screw tracked backwards from each, halves that meet, the branch graph's
     path (:mod:`sclerp_qp.planning.path.branch_graph`; without extra rows) and every path another
-    repair reached (it ``refines``: it runs after them, so the result is never farther from the
-    screw than theirs). Rows
-    keep the joint limits, the step bound and the row QP's extra limits (user limits, obstacle
-    clearance) exactly. Where the result leaves the screw in position, a second pass at a low
-    orientation weight looks for a path as far in the combined measure but nearer in position
-    (:func:`~sclerp_qp.planning.path.tighten_position`; ``position_pass`` of
+    repair reached (it ``refines``: it runs
+    after them, so the result is never farther from the screw than theirs). Rows keep the joint
+    limits, the step bound and the row QP's extra limits (user limits, obstacle clearance)
+    exactly; a clearance row keeps the share of the safety margin its step needs
+    (:func:`_row_constraints`). Where the result leaves the screw in position, a second pass at
+    a low orientation weight looks for a path as far in the combined measure but nearer in
+    position (:func:`~sclerp_qp.planning.path.tighten_position`; ``position_pass`` of
     ``PlanOptions.path_optimizer``).
     """
 
@@ -46,7 +64,7 @@ class PathRepair:
             ctx.row,
             opts.position_tolerance,
             opts.orientation_tolerance,
-            ctx.row.inequalities if ctx.guarded else None,
+            _row_constraints(ctx) if ctx.guarded else None,
         )
         starts = initial_paths(
             path,

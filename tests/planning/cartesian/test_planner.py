@@ -198,3 +198,22 @@ def test_the_links_are_kept_apart_without_obstacles():
         assert validity.valid and result.min_self_clearance >= -1e-4
     else:
         assert result.failure is not None
+
+
+def test_max_deviation_holds_on_the_start_move_of_a_path(panda):
+    """A start whose screw move to the first waypoint only blend repairs, 108 mm off the screw."""
+    from sclerp_qp.apps.bench.plan import make_cases
+
+    case = make_cases(panda, "panda", "global", 1)[0]
+    poses = []
+    for k in range(4):
+        T = case.T_goal.copy()
+        T[2, 3] += 0.01 * k
+        poses.append(T)
+    free = sq.plan_path(panda, poses, case.q_start, repairs=("blend",))
+    assert free.success and free.start.max_deviation_position > 0.05
+    res = sq.plan_path(panda, poses, case.q_start, repairs=("blend",), max_deviation=(0.01, 0.1))
+    assert res.status is sq.Status.DEVIATION_EXCEEDED and not res.success
+    assert res.start.status is sq.Status.DEVIATION_EXCEEDED
+    assert np.array_equal(res.q, free.q)  # the same rows, honestly labelled
+    assert "beyond max_deviation = (10.00 mm, 0.100 rad)" in res.message

@@ -68,7 +68,7 @@ def test_extra_rows_are_honoured_on_every_step(path_checker):
     G = np.zeros((1, robot.n))
     G[0, 0] = 1.0
 
-    def rows(q):
+    def rows(q, dq):
         return G, np.array([cap])
 
     problem = po.path_problem(robot, q_start, T_goal, row_constraints=rows)

@@ -72,7 +72,11 @@ def test_a_forced_deviation_is_reported_with_the_stretch_of_the_screw():
     assert forced is not None
     a, b = forced.tau_range
     assert 0.0 < a <= b < 1.0 and forced.distance > 1e-3
-    assert "the limits likely force up to that much deviation" in res.message
+    assert "which the limits force there (a bound on poses, not on paths)" in res.message
+    assert f"{forced.position * 1e3:.2f} mm and {forced.orientation:.3f} rad away" in res.message
+    # the path leaves the screw by more than the per-pose figure: both numbers are stated
+    path = f"{res.max_deviation_position * 1e3:.2f} mm and {res.max_deviation_orientation:.3f} rad"
+    assert f"this path leaves the screw by {path}, more than that" in res.message
     # no row of the path reaches the screw there closer than the forced distance, to first order
     assert res.max_deviation_position + 0.1 * res.max_deviation_orientation >= 0.5 * forced.distance
 

@@ -89,3 +89,48 @@ def test_a_fallback_given_first_still_runs_only_when_nothing_else_reached(move):
     fallback, other = Fixed(line, fallback=True), Fixed(line)
     chosen = select(problem, [fallback, other])
     assert fallback.runs == 0 and other.runs == 1 and chosen.best is not None
+
+
+def test_a_candidate_within_max_deviation_is_kept_over_a_closer_one_beyond_it(move, monkeypatch):
+    """The user's bound comes first: 16 mm-eq beyond it loses to 20 mm-eq within it."""
+    _, problem, _, line = move
+    figures = {0: (0.016, 0.001, 0.15), 1: (0.020, 0.020, 0.0)}  # (combined m-eq, m, rad)
+
+    def measured(self, robot, T_start, T_goal):
+        deviation, position, orientation = figures[self.iterations]
+        return self._replace(deviation=deviation, position=position, orientation=orientation)
+
+    monkeypatch.setattr(Candidate, "measured", measured)
+    beyond, within = Fixed(line, solves=0), Fixed(line[::-1].copy(), solves=1)
+    for bound, kept in (((0.05, 0.1), within), (None, beyond)):
+        ctx = problem.ctx
+        opts = PlanOptions(max_deviation=bound).validated()
+        bounded = RepairProblem(
+            PlanContext(ctx.robot, opts, ctx.bounds, ctx.row, ctx.guarded),
+            problem.q_start,
+            problem.T_start,
+            problem.T_goal,
+            problem.blocked,
+            [],
+        )
+        chosen = select(bounded, [beyond, within])  # two row repairs: both run
+        assert np.array_equal(np.array(chosen.best.rows), np.array(kept.rows))
+
+
+def test_a_candidate_that_sinks_into_an_obstacle_is_refused(baxter):
+    from sclerp_qp.apps.obstacle_scene import obstacle_task
+    from sclerp_qp.ik.collision import ObstacleAvoidance
+
+    task = obstacle_task(baxter)
+    through = sq.plan(baxter, task.q_start, task.T_goal).q  # the free path, through the ball
+    avoid = ObstacleAvoidance(baxter, [task.obstacle])
+    ctx = PlanContext.of(baxter, PlanOptions(obstacles=(task.obstacle,)).validated(), avoid)
+    first = track(ctx, task.q_start, baxter.fk(task.q_start), task.T_goal)
+    problem = RepairProblem(ctx, task.q_start, baxter.fk(task.q_start), task.T_goal, first, [])
+    later = Fixed(through, reached=False, refines=True)
+    chosen = select(problem, [Fixed(through), later])
+    assert chosen.best is None and later.seen == ()  # nor is it handed on to the path repair
+    (reason,) = chosen.refused
+    row, pair = avoid.sinking_row(through)
+    assert reason.startswith("the blend repair's path (at row") and f"at row {row} " in reason
+    assert pair.describe() in reason
