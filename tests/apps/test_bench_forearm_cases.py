@@ -68,7 +68,9 @@ def test_the_near_path_passes_the_step_scaled_rows_and_not_the_full_margin(cases
     def problem(rows):
         motion = ScrewMotion.between(robot.fk(case.q_start), case.T_goal)
         b = ctx.bounds
-        return PathProblem(robot, motion, case.T_goal, b.lower, b.upper, b.step, 1e-4, 1e-3, rows)
+        return PathProblem(
+            robot, motion, case.T_goal, b.lower, b.upper, b.step, ctx.row, row_constraints=rows
+        )
 
     scaled = problem(lambda q, dq: ctx.row.inequalities(q, margin_scale(dq, ctx.bounds.step)))
     full = problem(lambda q, dq: ctx.row.inequalities(q))

@@ -415,11 +415,11 @@ def test_a_repair_whose_path_sinks_is_refused_and_a_sequence_starts_clear(arm, m
 
 def test_whatever_the_planner_returns_the_result_stops_before_a_sinking_row(arm, monkeypatch):
     from sclerp_qp.planning import planner
-    from sclerp_qp.planning.context import Outcome
+    from sclerp_qp.planning.context import Draft
 
     task = obstacle_task(arm)
     through = sq.plan(arm, task.q_start, task.T_goal).q  # the free path, through the ball
-    monkeypatch.setattr(planner, "_plan_qp", lambda ctx, q0, T: Outcome(list(through), 1))
+    monkeypatch.setattr(planner, "_plan_qp", lambda ctx, q0, T: Draft(list(through), 1))
     res = sq.plan(arm, task.q_start, task.T_goal, obstacles=[task.obstacle])
     avoid = ObstacleAvoidance(arm, [task.obstacle], CLEARANCE)
     row, pair = avoid.sinking_row(through)
