@@ -1,4 +1,4 @@
-"""Shared test set-up: a deterministic hypothesis profile for CI, and the bundled robots."""
+"""Shared test set-up: a deterministic hypothesis profile, and the bundled robots."""
 
 from __future__ import annotations
 
@@ -9,8 +9,9 @@ from hypothesis import HealthCheck, settings
 
 import sclerp_qp as sq
 
-# CI (and anyone who sets HYPOTHESIS_PROFILE=ci) draws the same examples on every run and keeps
-# no example database, so a run neither flakes nor replays a failure from an earlier one.
+# Every run (the README's `pytest`, CI) draws the same examples and keeps no example database,
+# so its outcome neither flakes nor replays a failure from an earlier run. HYPOTHESIS_PROFILE=
+# default draws fresh random examples instead (to hunt for new failures).
 settings.register_profile(
     "ci",
     derandomize=True,
@@ -18,9 +19,7 @@ settings.register_profile(
     print_blob=True,
     suppress_health_check=[HealthCheck.too_slow],
 )
-settings.load_profile(
-    os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "default")
-)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
 @pytest.fixture(scope="session")

@@ -5,9 +5,11 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from mink.lie.utils import get_epsilon
 
 from sclerp_qp.errors import InvalidInputError, InvalidQuaternionError, InvalidTransformError
 from sclerp_qp.geometry.dualquat import (
+    PURE_TRANSLATION_ANGLE,
     dq_conj,
     dq_exp,
     dq_from_pose,
@@ -34,6 +36,13 @@ _unit = st.floats(-1.0, 1.0, allow_nan=False)
 _quats = st.tuples(_unit, _unit, _unit, _unit).filter(lambda q: np.linalg.norm(q) > 0.1)
 _points = st.tuples(*[st.floats(-2.0, 2.0, allow_nan=False)] * 3)
 FAST = settings(max_examples=60, deadline=None)
+ROUNDING = 32 * np.finfo(float).eps
+"""A few dozen roundings, relative to the size of the quantities compared (the worst seen over
+tens of thousands of adversarial draws is about 6 eps)."""
+UNDERFLOW = 32 * np.finfo(float).smallest_subnormal
+"""The same for numbers so small that the spacing of subnormal floats is their resolution."""
+MINK_EPSILON = get_epsilon(np.dtype(np.float64))
+"""Below ``|q_xyz| < MINK_EPSILON`` mink's ``SO3.log`` returns ``ω = 0``."""
 
 
 def _unit_quat(q) -> np.ndarray:
@@ -118,6 +127,20 @@ def test_batches_match_single_calls():
     assert dq_mul(As, As[0]).shape == (2, 8)
 
 
+def _mink_log_error(Q: np.ndarray, p) -> float:
+    """How far mink's logarithms of the pose ``(Q, p)`` may be from the exact ones.
+
+    mink's ``SO3.log`` returns ``ω = 0`` when ``|Q_xyz| < MINK_EPSILON``: off by the whole angle
+    ``|ω| = 2·atan2(|Q_xyz|, |w|)``, and its ``SE3.log`` then takes ``v = p`` for
+    ``V(ω)⁻¹ p = p − ½ ω × p + O(|ω|²)``, off by at most ``|ω|·|p|``. Elsewhere it is exact up
+    to rounding.
+    """
+    sin_half = np.linalg.norm(Q[1:])
+    if sin_half >= MINK_EPSILON:
+        return 0.0
+    return 2.0 * np.arctan2(sin_half, abs(Q[0])) * (1.0 + np.linalg.norm(p))
+
+
 @FAST
 @given(_quats, _points)
 def test_logarithms_agree_with_mink(q, p):
@@ -125,12 +148,13 @@ def test_logarithms_agree_with_mink(q, p):
     g = mink.SE3(np.concatenate([_unit_quat(q), p]))
     A = dq_from_transform(g.as_matrix())
     xi = dq_log(A)
-    assert np.abs(xi - np.concatenate([g.log()[3:], g.log()[:3]])).max() < 1e-10
+    tolerance = ROUNDING * (1.0 + np.linalg.norm(p)) + _mink_log_error(g.wxyz_xyz[:4], p)
+    assert np.abs(xi - np.concatenate([g.log()[3:], g.log()[:3]])).max() <= tolerance
     assert np.array_equal(dq_log(-A), xi)
-    assert np.abs(dq_exp(xi) - dq_shorter(A)).max() < 1e-12
+    assert np.abs(dq_exp(xi) - dq_shorter(A)).max() <= tolerance
     omega = quat_log(g.wxyz_xyz[:4])
-    assert np.abs(omega - g.rotation().log()).max() < 1e-12
-    assert np.abs(quat_exp(omega) - A[:4]).max() < 1e-12
+    assert np.abs(omega - g.rotation().log()).max() <= tolerance
+    assert np.abs(quat_exp(omega) - A[:4]).max() <= ROUNDING
 
 
 @FAST
@@ -189,9 +213,18 @@ def test_screw_parameters_rebuild_the_twist(q, p):
     A = dq_from_transform(_transform(q, p))
     s = screw_parameters(A)
     assert 0.0 <= s.theta <= np.pi
+    xi = dq_log(A)
     twist = np.concatenate([s.theta * s.u, s.theta * s.m + s.d * s.u])
-    assert np.abs(twist - dq_log(A)).max() < 1e-9
-    assert abs(s.u @ s.m) < 1e-9
+    # Below PURE_TRANSLATION_ANGLE the motion is called a translation: its rotation is dropped.
+    angle = np.linalg.norm(xi[:3])
+    dropped = angle if angle < PURE_TRANSLATION_ANGLE else 0.0
+    assert np.abs(twist - xi).max() <= ROUNDING * (1.0 + np.linalg.norm(p)) + dropped
+    # u·m = (u·v − d·|u|²)/θ: a few roundings of |v| <= |θ·m| + |d|, divided by θ (1-norms,
+    # which do not underflow as the squares in a 2-norm of a tiny m would), and for subnormal
+    # numbers a few of their absolute spacing.
+    if s.theta > 0.0:
+        size = np.abs(s.m).sum() + abs(s.d) / s.theta
+        assert abs(s.u @ s.m) <= ROUNDING * size + UNDERFLOW
 
 
 def test_normalize():

@@ -7,9 +7,15 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from mink.lie.utils import get_epsilon
 
 from sclerp_qp.errors import InvalidInputError, InvalidTransformError, UnknownChoiceError
-from sclerp_qp.geometry.dualquat import dq_from_transform, dq_log, screw_parameters
+from sclerp_qp.geometry.dualquat import (
+    PURE_TRANSLATION_ANGLE,
+    dq_from_transform,
+    dq_log,
+    screw_parameters,
+)
 from sclerp_qp.geometry.screw import (
     SCHEDULES,
     KinlibSchedule,
@@ -29,11 +35,33 @@ _poses = st.builds(
 )
 FAST = settings(max_examples=40, deadline=None)
 TAUS = np.linspace(0.0, 1.0, 11)
+EPS = np.finfo(float).eps
+ROUNDING = 32 * EPS
+"""A few dozen roundings, relative to the size of the quantities compared (the worst seen over
+tens of thousands of adversarial draws is about 6 eps)."""
+MINK_SMALL_ANGLE = np.sqrt(get_epsilon(np.dtype(np.float64)))
+"""Below this rotation mink's ``SE3.exp`` and ``SO3.log`` switch to truncated forms."""
 
 
 def _mink_path(T_start, T_goal, taus) -> np.ndarray:
     g0, g1 = mink.SE3.from_matrix(T_start), mink.SE3.from_matrix(T_goal)
     return np.stack([g0.interpolate(g1, float(t)).as_matrix() for t in taus])
+
+
+def _mink_path_error(T_start, T_goal, taus) -> np.ndarray:
+    """How far :func:`_mink_path` may be from the exact ScLERP at each ``tau``.
+
+    With ``a = τθ`` below :data:`MINK_SMALL_ANGLE`, mink's ``SE3.exp`` takes ``V = R`` for
+    ``V = I + ½[aû] + O(a²)`` (the position off by ``½a·τ|v|``), and below ``|q_xyz| < ε`` its
+    ``SO3.log`` returns ``ω = 0`` (the rotation off by ``a``, the position by ``½a·|p|``): either
+    way at most ``a·(1 + |p|)``, ``p`` the translation between the poses. Above it, ``V``'s
+    coefficient ``(1 − cos a)/a²`` loses ``ε/(2a²)`` to cancellation, which moves the position by
+    ``ε·τ|v|/(2a) = ε|v|/(2θ)``, with ``|v| = |V(θû)⁻¹ p| <= (1 + θ)|p|``.
+    """
+    angle, translation = screw_distance(T_start, T_goal)
+    a = np.asarray(taus) * angle
+    cancellation = EPS * (1.0 + angle) * translation / max(angle, MINK_SMALL_ANGLE)
+    return np.where(a < MINK_SMALL_ANGLE, a * (1.0 + translation), cancellation)
 
 
 def _transform(R=None, p=(0.0, 0.0, 0.0)) -> np.ndarray:
@@ -64,8 +92,11 @@ def test_equals_mink_interpolate(g0, g1):
     assume(screw_distance(T0, T1).angle < np.pi - 1e-6)
     path = sclerp(T0, T1, TAUS)
     assert path.shape == (len(TAUS), 4, 4)
-    assert np.abs(path - _mink_path(T0, T1, TAUS)).max() < 1e-10
-    assert np.abs(sclerp(T0, T1, 0.37) - _mink_path(T0, T1, [0.37])[0]).max() < 1e-10
+    size = 1.0 + np.linalg.norm(T0[:3, 3]) + np.linalg.norm(T1[:3, 3])
+    error = np.abs(path - _mink_path(T0, T1, TAUS)).max(axis=(1, 2))
+    assert np.all(error <= ROUNDING * size + _mink_path_error(T0, T1, TAUS))
+    error = np.abs(sclerp(T0, T1, 0.37) - _mink_path(T0, T1, [0.37])[0]).max()
+    assert error <= ROUNDING * size + _mink_path_error(T0, T1, 0.37)
 
 
 @pytest.mark.parametrize("delta", [1e-6, 1e-7, -1e-7, -1e-6])
@@ -143,11 +174,18 @@ def test_screw_motion_axis_and_point(g0, g1):
     motion = ScrewMotion.between(g0.as_matrix(), g1.as_matrix())
     T0 = motion.at(0.0)
     assert np.abs(T0 - g0.as_matrix()).max() < 1e-12
-    # A point on the world axis slides along it by tau * d; the axis direction is fixed.
+    # A point on the world axis slides along it by tau * d; the axis direction is fixed. The
+    # point can be far away (|v|/θ for a small turn θ): the rounding scales with its distance.
+    # Below PURE_TRANSLATION_ANGLE the motion is called a translation, its turn θ dropped: the
+    # start position then moves by τ·V(τω)·v, off the straight line by ½τ²θ|v| <= θ|p|.
+    angle, translation = screw_distance(g0.as_matrix(), g1.as_matrix())
+    size = 1.0 + np.linalg.norm(motion.point) + np.linalg.norm(g0.translation())
+    dropped = angle * translation if angle < PURE_TRANSLATION_ANGLE else 0.0
     for tau in (0.25, 1.0):
         moved = (motion.at(tau) @ np.linalg.inv(T0) @ np.append(motion.point, 1.0))[:3]
-        assert np.abs(moved - motion.point - tau * motion.d * motion.axis).max() < 1e-9
-    assert motion.theta == pytest.approx(screw_distance(g0.as_matrix(), g1.as_matrix()).angle)
+        error = np.abs(moved - motion.point - tau * motion.d * motion.axis).max()
+        assert error <= ROUNDING * (size + translation) + dropped
+    assert motion.theta == pytest.approx(angle, abs=PURE_TRANSLATION_ANGLE)
 
 
 def test_screw_motion_quaternions_are_continuous():
